@@ -1,0 +1,32 @@
+"""wfc3gwcs: the Bellini et al. (2011) HST WFC3/UVIS distortion solution for astropy and gwcs.
+
+Pixel conventions: functions taking detector pixels use the astropy/gwcs convention (centre
+of the first pixel at 0) unless their docstring says otherwise; meta-frame positions and
+everything inside the solution use the paper's (centre of pixel (1, 1) at (0.5, 0.5)).
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .distortion import distortion_model, solution_model
+from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
+from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
+
+try:
+    __version__ = version("wfc3gwcs")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0.0.0"
+
+__all__ = [
+    "CHIPS",
+    "FILTERS",
+    "CorrectionInverse",
+    "LinearTerms",
+    "LithographicGrid",
+    "LithographicTable",
+    "Solution",
+    "__version__",
+    "bundled_solution",
+    "distortion_model",
+    "fit_table",
+    "solution_model",
+]

@@ -1,0 +1,136 @@
+"""Builders that turn a :class:`~wfc3gwcs.solution.Solution` into one compound model.
+
+Each builder is a small pure function; :func:`distortion_model` composes them::
+
+    to_paper | correction | chip_to_meta
+
+* ``to_paper``: astropy/gwcs pixels (centre of first pixel at 0) -> paper pixels (+0.5).
+* ``correction``: ``Identity(2) + polynomial + lithographic_table`` (Sects. 2-3), raw ->
+  corrected positions of that chip, paper convention.
+* ``chip_to_meta``: chip[2] -> chip[1] (chip 2 only) then scale, offset and +200 in y
+  (Sect. 5), giving the meta frame (X, Y), paper convention.
+"""
+
+from __future__ import annotations
+
+from astropy.modeling import CompoundModel, Model
+from astropy.modeling.bounding_box import ModelBoundingBox
+from astropy.modeling.models import Identity, Shift
+
+from .conventions import CHIP_SHAPE_XY, PAPER_MINUS_ASTROPY
+from .models.inverse import CorrectionInverse
+from .models.lithographic import LithographicTable
+from .models.linear import chip2_to_chip1, to_meta
+from .models.polynomial import normalised_polynomial
+from .solution import Solution, bundled_solution
+
+__all__ = [
+    "chip_to_meta_model",
+    "correction_model",
+    "distortion_model",
+    "solution_model",
+    "to_paper_model",
+]
+
+
+def to_paper_model() -> CompoundModel:
+    """Return ``Shift(0.5) & Shift(0.5)``: astropy (0-based) pixels -> paper pixels."""
+    model = Shift(PAPER_MINUS_ASTROPY) & Shift(PAPER_MINUS_ASTROPY)
+    model.name = "to_paper"
+    return model
+
+
+def correction_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
+    """Return ``Identity(2) + polynomial + lithographic_table`` with its exact inverse.
+
+    Input: raw ``(x, y)``; output: corrected ``(xc, yc)`` of the same chip; both in the paper's
+    convention (centre of pixel (1, 1) at (0.5, 0.5)). ``bounds_error`` applies to the table
+    and the inverse (see :class:`~wfc3gwcs.models.LithographicTable`).
+    """
+    table = LithographicTable(solution.table_x, solution.table_y, chip=solution.chip,
+                              bounds_error=bounds_error, name="lithographic_table")
+    model = Identity(2, name="raw") + normalised_polynomial(solution.a, solution.b) + table
+    model.name = "correction"
+    model.inverse = CorrectionInverse(solution.a, solution.b, table, bounds_error=bounds_error,
+                                      name="correction_inverse")
+    return model
+
+
+def chip_to_meta_model(solution: Solution) -> Model:
+    """Return the linear map of a chip's corrected frame into the meta frame (paper convention)."""
+    lin = solution.linear
+    meta = to_meta(lin.scale, lin.DX, lin.DY)
+    if solution.chip == 1:
+        return meta
+    model = chip2_to_chip1(lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D) | meta
+    model.name = "chip_to_meta"
+    return model
+
+
+def solution_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
+    """Return the whole chain of ``solution``: astropy pixels -> meta frame (paper convention).
+
+    Parameters
+    ----------
+    solution : Solution
+        Numbers of one filter and chip.
+    bounds_error : bool
+        If True (default), positions off the chip or non-finite raise ``ValueError`` in
+        both directions; if False they give NaN (the gwcs convention outside a bounding box).
+
+    Returns
+    -------
+    astropy.modeling.CompoundModel
+        Inputs ``(x, y)`` 0-based (centre of first pixel at 0), outputs meta ``(X, Y)`` in the
+        paper's convention, with an exact ``inverse`` and the chip as ``bounding_box``.
+    """
+    model = (to_paper_model() | correction_model(solution, bounds_error=bounds_error)
+             | chip_to_meta_model(solution))
+    model.name = f"wfc3uvis_{solution.filter.lower()}_chip{solution.chip}"
+    model.inputs = ("x", "y")
+    model.outputs = ("X", "Y")
+    half = PAPER_MINUS_ASTROPY
+    model.bounding_box = ModelBoundingBox(
+        {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, model
+    )
+    return model
+
+
+def distortion_model(filter: str, chip: int, *, solution: Solution | None = None,
+                     bounds_error: bool = True) -> CompoundModel:
+    """Return the Bellini et al. (2011) distortion chain of ``filter`` and ``chip``.
+
+    Parameters
+    ----------
+    filter : str
+        One of :data:`wfc3gwcs.FILTERS`, any case.
+    chip : int
+        1 (chip[1] = UVIS2, first SCI extension, CCDCHIP=2) or 2 (chip[2] = UVIS1).
+    solution : Solution, optional
+        Use these numbers instead of the bundled ones (must match filter and chip).
+    bounds_error : bool
+        See :func:`solution_model`.
+
+    Returns
+    -------
+    astropy.modeling.CompoundModel
+        ``(x, y)`` in astropy/gwcs pixels (centre of first pixel at 0) -> meta-frame
+        ``(X, Y)`` in the paper's convention (centre of pixel (1, 1) at (0.5, 0.5)), i.e.
+        what the paper's FORTRAN routine returns for that pixel. ``.inverse`` is exact.
+
+    Examples
+    --------
+    >>> import wfc3gwcs
+    >>> model = wfc3gwcs.distortion_model("F606W", 2)
+    >>> X, Y = model(2047.5, 1023.5)  # paper (2048, 1024): chip[2]'s centre
+    """
+    if solution is None:
+        solution = bundled_solution(filter, chip)
+    else:
+        from .solution import normalize_chip, normalize_filter
+
+        if (normalize_filter(filter), normalize_chip(chip)) != (solution.filter, solution.chip):
+            raise ValueError(
+                f"solution is for {solution.filter} chip {solution.chip}, not {filter} chip {chip}"
+            )
+    return solution_model(solution, bounds_error=bounds_error)

@@ -1,0 +1,356 @@
+"""The lithographic look-up table of Bellini et al. (2011), Sect. 3.
+
+The table corrects the fine-scale residuals of the polynomial. Its grid is cut at the
+CCD's lithographic discontinuities and never interpolated across one:
+
+* x zones: two edge strips and six 675-px segments between the lines
+  ``x = 2048.5 +/- 675 k`` (k = 0..3). Each segment has six 112.5-px cells; each strip is a
+  single column of cells. The left strip is 23.5 px wide (0 .. 23.5); with the same lines the
+  right strip is 22.5 px wide (4073.5 .. 4096): this package uses the lines as stated, so
+  the right strip is 22.5 px (the paper calls both 23.5 px).
+* y zones: split at ``y = 911`` (chip 1) or ``y = 1140`` (chip 2); the 911-px zone has 8
+  cells of 113.875 px and the 1140-px zone 10 cells of 114 px.
+
+One grid point per cell, at the cell centre, moved to the cell edge along an axis where the
+cell touches a detector edge or a discontinuity. Within a zone the value is bilinear
+between the four surrounding grid points of that zone; in a single-cell zone (the edge
+strips) it is linear along the other axis only. All positions are in the paper's
+convention (centre of pixel (1, 1) at (0.5, 0.5)); a point on a line belongs to the zone
+above/right of it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from astropy.modeling import Model
+from astropy.stats import sigma_clipped_stats
+
+__all__ = [
+    "TABLE_SHAPE",
+    "LithographicGrid",
+    "LithographicTable",
+    "TableFit",
+    "fit_table",
+]
+
+#: Shape (rows in y, columns in x) of each bundled look-up table.
+TABLE_SHAPE: tuple[int, int] = (18, 38)
+
+#: x positions (paper convention) of the vertical lithographic lines, Sect. 3.
+X_LINES: tuple[float, ...] = tuple(2048.5 + 675.0 * k for k in range(-3, 4))
+
+#: y position (paper convention) of the horizontal line for chip 1 and chip 2, Sect. 3.
+Y_LINE: dict[int, float] = {1: 911.0, 2: 1140.0}
+
+
+def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    nodes = []
+    for a, b, n in zip(edges[:-1], edges[1:], cells, strict=True):
+        if n == 1:
+            nodes.append([0.5 * (a + b)])
+            continue
+        width = (b - a) / n
+        inner = a + width * (np.arange(1, n - 1) + 0.5)
+        nodes.append(np.concatenate([[a], inner, [b]]))
+    return np.concatenate(nodes)
+
+
+@dataclass(frozen=True, eq=False)
+class LithographicGrid:
+    """Geometry of a look-up table: zone edges and cells per zone along each axis.
+
+    Parameters
+    ----------
+    x_edges, y_edges : array_like
+        Strictly increasing zone edges (paper convention), detector edges included.
+    x_cells, y_cells : array_like of int
+        Number of cells (and grid points) in each zone, one entry per zone.
+    """
+
+    x_edges: np.ndarray
+    x_cells: np.ndarray
+    y_edges: np.ndarray
+    y_cells: np.ndarray
+
+    def __post_init__(self) -> None:
+        for axis in ("x", "y"):
+            edges = np.array(getattr(self, f"{axis}_edges"), dtype=float)
+            cells = np.array(getattr(self, f"{axis}_cells"))
+            if edges.ndim != 1 or edges.size < 2:
+                raise ValueError(f"{axis}_edges must be 1-D with at least 2 values")
+            if not np.all(np.isfinite(edges)) or np.any(np.diff(edges) <= 0):
+                raise ValueError(f"{axis}_edges must be finite and strictly increasing: {edges}")
+            if (cells.shape != (edges.size - 1,) or not np.issubdtype(cells.dtype, np.integer)
+                    or np.any(cells < 1)):
+                raise ValueError(
+                    f"{axis}_cells must hold one positive integer per zone"
+                    f" ({edges.size - 1} zones), got {cells.tolist()}"
+                )
+            edges.flags.writeable = False
+            cells = cells.astype(int)
+            cells.flags.writeable = False
+            object.__setattr__(self, f"{axis}_edges", edges)
+            object.__setattr__(self, f"{axis}_cells", cells)
+
+    @classmethod
+    def for_chip(cls, chip: int) -> LithographicGrid:
+        """Return the grid of Sect. 3 for chip 1 (chip[1] = UVIS2) or chip 2 (UVIS1)."""
+        if chip not in Y_LINE:
+            raise ValueError(f"chip must be 1 or 2, got {chip!r}")
+        y_line = Y_LINE[chip]
+        y_cells = [8, 10] if chip == 1 else [10, 8]
+        return cls(
+            x_edges=np.array([0.0, *X_LINES, 4096.0]),
+            x_cells=np.array([1, 6, 6, 6, 6, 6, 6, 1]),
+            y_edges=np.array([0.0, y_line, 2051.0]),
+            y_cells=np.array(y_cells),
+        )
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Table shape ``(ny, nx)``."""
+        return int(self.y_cells.sum()), int(self.x_cells.sum())
+
+    @cached_property
+    def x_nodes(self) -> np.ndarray:
+        """x positions of the grid points, one per table column (paper convention)."""
+        return _zone_nodes(self.x_edges, self.x_cells)
+
+    @cached_property
+    def y_nodes(self) -> np.ndarray:
+        """y positions of the grid points, one per table row (paper convention)."""
+        return _zone_nodes(self.y_edges, self.y_cells)
+
+    @property
+    def domain(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``((x_min, x_max), (y_min, y_max))`` covered by the grid (paper convention)."""
+        return ((self.x_edges[0], self.x_edges[-1]), (self.y_edges[0], self.y_edges[-1]))
+
+    def zone(self, axis: str, v: np.ndarray) -> np.ndarray:
+        """Zone index of each ``v`` along ``axis`` ('x' or 'y'); lines belong to the upper zone."""
+        edges = self.x_edges if axis == "x" else self.y_edges
+        return np.searchsorted(edges[1:-1], v, side="right")
+
+    def cell(self, axis: str, v: np.ndarray) -> np.ndarray:
+        """Table column ('x') or row ('y') of the cell that contains each ``v``."""
+        edges = self.x_edges if axis == "x" else self.y_edges
+        cells = self.x_cells if axis == "x" else self.y_cells
+        z = self.zone(axis, v)
+        start = np.concatenate([[0], np.cumsum(cells)[:-1]])
+        width = (edges[1:] - edges[:-1]) / cells
+        local = np.floor((v - edges[z]) / width[z]).astype(int)
+        return start[z] + np.clip(local, 0, cells[z] - 1)
+
+    def _interval(self, axis: str, v: np.ndarray, z: np.ndarray):
+        """Node indices (i0, i1) and weight t of ``v`` inside zone ``z`` (extrapolating)."""
+        nodes = self.x_nodes if axis == "x" else self.y_nodes
+        cells = self.x_cells if axis == "x" else self.y_cells
+        start = np.concatenate([[0], np.cumsum(cells)[:-1]])
+        s, n = start[z], cells[z]
+        i0 = np.clip(np.searchsorted(nodes, v, side="right") - 1, s, s + np.maximum(n - 2, 0))
+        i1 = np.where(n > 1, i0 + 1, i0)
+        span = nodes[i1] - nodes[i0]
+        inv_span = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
+        t = (v - nodes[i0]) * inv_span
+        return i0, i1, t, inv_span
+
+    def interpolate(self, table_x, table_y, x, y, zx=None, zy=None, jacobian=False):
+        """Interpolate both tables at (x, y), inside zones ``zx, zy`` (default: their own).
+
+        With given zones the bilinear form of that zone is extended linearly beyond it
+        (used by the inverse); otherwise each point uses the zone it lies in. Returns
+        ``(vx, vy)`` or, with ``jacobian=True``, ``(vx, vy, dvx_dx, dvx_dy, dvy_dx, dvy_dy)``.
+        """
+        zx = self.zone("x", x) if zx is None else zx
+        zy = self.zone("y", y) if zy is None else zy
+        i0, i1, tx, kx = self._interval("x", x, zx)
+        j0, j1, ty, ky = self._interval("y", y, zy)
+        out = []
+        derivs = []
+        for table in (table_x, table_y):
+            t00, t01 = table[j0, i0], table[j0, i1]
+            t10, t11 = table[j1, i0], table[j1, i1]
+            bottom = t00 + tx * (t01 - t00)
+            top = t10 + tx * (t11 - t10)
+            out.append(bottom + ty * (top - bottom))
+            if jacobian:
+                derivs.append(((1 - ty) * (t01 - t00) + ty * (t11 - t10)) * kx)
+                derivs.append((top - bottom) * ky)
+        return (*out, *derivs)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, LithographicGrid):
+            return NotImplemented
+        return all(
+            np.array_equal(getattr(self, n), getattr(other, n))
+            for n in ("x_edges", "x_cells", "y_edges", "y_cells")
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+class LithographicTable(Model):
+    """Look-up-table correction with lithographic discontinuities (Sect. 3).
+
+    Inputs are raw positions ``(x, y)`` in the paper's convention (centre of pixel (1, 1)
+    at (0.5, 0.5)); outputs are the corrections ``(dx, dy)`` in pixels, to be *added* to the
+    position. Compose as ``Identity(2) + polynomial + table``.
+
+    Parameters
+    ----------
+    table_x, table_y : array_like, optional
+        Corrections at the grid points, shape ``grid.shape`` (``(18, 38)`` for the bundled
+        grids). Default: zeros.
+    chip : int, optional
+        1 or 2, selects :meth:`LithographicGrid.for_chip` when ``grid`` is not given.
+    grid : LithographicGrid, optional
+        Explicit geometry.
+    bounds_error : bool, optional
+        If True (default), a point outside the grid's domain or non-finite raises
+        ``ValueError``; if False, its output is ``fill_value``.
+    fill_value : float, optional
+        Output for points outside the domain when ``bounds_error`` is False (default NaN).
+    """
+
+    n_inputs = 2
+    n_outputs = 2
+    _separable = False
+    standard_broadcasting = True
+
+    def __init__(self, table_x=None, table_y=None, *, chip: int = 1, grid=None,
+                 bounds_error: bool = True, fill_value: float = np.nan, **kwargs):
+        super().__init__(**kwargs)
+        self.grid = LithographicGrid.for_chip(chip) if grid is None else grid
+        self.table_x = self._check_table(table_x, "table_x")
+        self.table_y = self._check_table(table_y, "table_y")
+        self.bounds_error = bool(bounds_error)
+        self.fill_value = float(fill_value)
+        self.inputs = ("x", "y")
+        self.outputs = ("dx", "dy")
+
+    def _check_table(self, table, name: str) -> np.ndarray:
+        shape = self.grid.shape
+        if table is None:
+            table = np.zeros(shape)
+        table = np.array(table, dtype=float)
+        if table.shape != shape:
+            raise ValueError(f"{name} must have shape {shape} for this grid, got {table.shape}")
+        if not np.all(np.isfinite(table)):
+            raise ValueError(f"{name} holds non-finite values")
+        table.flags.writeable = False
+        return table
+
+    @property
+    def is_zero(self) -> bool:
+        """True if both tables are zero everywhere."""
+        return not (self.table_x.any() or self.table_y.any())
+
+    def outside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Mask of points that are non-finite or outside the grid's domain."""
+        (x0, x1), (y0, y1) = self.grid.domain
+        with np.errstate(invalid="ignore"):
+            return ~((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
+
+    def evaluate(self, x, y):
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        bad = self.outside(x, y)
+        if bad.any():
+            if self.bounds_error:
+                i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
+                (x0, x1), (y0, y1) = self.grid.domain
+                raise ValueError(
+                    f"{int(bad.sum())} point(s) outside the look-up table's domain, first"
+                    f" (x, y) = ({x[i]!r}, {y[i]!r}) (paper convention); valid:"
+                    f" {x0} <= x <= {x1}, {y0} <= y <= {y1}, finite."
+                    " Pass bounds_error=False to get fill_value there instead."
+                )
+            xs, ys = np.where(bad, self.grid.x_edges[0], x), np.where(bad, self.grid.y_edges[0], y)
+        else:
+            xs, ys = x, y
+        vx, vy = self.grid.interpolate(self.table_x, self.table_y, xs, ys)
+        if bad.any():
+            vx = np.where(bad, self.fill_value, vx)
+            vy = np.where(bad, self.fill_value, vy)
+        return vx, vy
+
+    def __repr__(self) -> str:
+        kind = "zero" if self.is_zero else "non-zero"
+        return f"<LithographicTable({kind} tables, shape={self.grid.shape}, name={self.name!r})>"
+
+
+@dataclass(frozen=True)
+class TableFit:
+    """Result of :func:`fit_table`.
+
+    Attributes
+    ----------
+    table : LithographicTable
+        The fitted model (refused cells hold 0).
+    counts : numpy.ndarray
+        Stars used per cell after clipping, shape ``grid.shape``.
+    refused : numpy.ndarray
+        Boolean mask of cells with fewer than ``min_stars`` stars.
+    """
+
+    table: LithographicTable
+    counts: np.ndarray
+    refused: np.ndarray
+
+
+def fit_table(x, y, dx, dy, *, chip: int = 1, grid: LithographicGrid | None = None,
+              min_stars: int = 30, sigma: float = 3.0, allow_refused: bool = False) -> TableFit:
+    """Fit a look-up table from residuals, as in Sect. 3: clipped median per cell.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Raw star positions, paper convention (centre of pixel (1, 1) at (0.5, 0.5)).
+    dx, dy : array_like
+        Correction still needed at each star (true minus currently corrected position),
+        pixels.
+    chip, grid
+        Geometry, as for :class:`LithographicTable`.
+    min_stars : int
+        Cells with fewer stars (before clipping) are refused.
+    sigma : float
+        Clipping threshold of the median (3 in the paper).
+    allow_refused : bool
+        If False (default), any refused cell raises ``ValueError``; if True, refused cells
+        get 0 and are flagged in :attr:`TableFit.refused`.
+    """
+    grid = LithographicGrid.for_chip(chip) if grid is None else grid
+    x, y, dx, dy = (np.ravel(np.asarray(a, dtype=float)) for a in (x, y, dx, dy))
+    if not (x.size == y.size == dx.size == dy.size):
+        raise ValueError("x, y, dx and dy must have the same length")
+    probe = LithographicTable(grid=grid)
+    bad = probe.outside(x, y) | ~np.isfinite(dx) | ~np.isfinite(dy)
+    if bad.any():
+        raise ValueError(f"{int(bad.sum())} star(s) are non-finite or outside the chip")
+    ny, nx = grid.shape
+    flat = grid.cell("y", y) * nx + grid.cell("x", x)
+    order = np.argsort(flat, kind="stable")
+    bounds = np.searchsorted(flat[order], np.arange(ny * nx + 1))
+    tx, ty = np.zeros(ny * nx), np.zeros(ny * nx)
+    counts = np.zeros(ny * nx, dtype=int)
+    for k in range(ny * nx):
+        sel = order[bounds[k]:bounds[k + 1]]
+        if sel.size < min_stars:
+            counts[k] = sel.size
+            continue
+        _, tx[k], _ = sigma_clipped_stats(dx[sel], sigma=sigma)
+        _, ty[k], _ = sigma_clipped_stats(dy[sel], sigma=sigma)
+        counts[k] = sel.size
+    refused = (counts < min_stars).reshape(ny, nx)
+    if refused.any() and not allow_refused:
+        rows, cols = np.nonzero(refused)
+        raise ValueError(
+            f"{int(refused.sum())} cell(s) hold fewer than min_stars={min_stars} stars,"
+            f" first (row, column) = ({rows[0]}, {cols[0]}) with"
+            f" {counts.reshape(ny, nx)[rows[0], cols[0]]}; pass allow_refused=True to keep"
+            " them at 0"
+        )
+    table = LithographicTable(tx.reshape(ny, nx), ty.reshape(ny, nx), grid=grid)
+    return TableFit(table, counts.reshape(ny, nx), refused)

@@ -1,0 +1,194 @@
+"""The distortion solution of one filter and chip, and the bundled Bellini et al. (2011) set.
+
+A :class:`Solution` holds the numbers only (no models); :mod:`wfc3gwcs.distortion` turns
+it into a composable model chain. All position-like numbers are in the paper's pixel
+convention (centre of pixel (1, 1) at (0.5, 0.5)).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+
+from .models.lithographic import TABLE_SHAPE
+
+__all__ = [
+    "CHIPS",
+    "FILTERS",
+    "LinearTerms",
+    "Solution",
+    "bundled_solution",
+    "normalize_chip",
+    "normalize_filter",
+]
+
+TableOrigin = Literal["zero", "fitted", "imported"]
+TABLE_ORIGINS: tuple[str, ...] = ("zero", "fitted", "imported")
+
+CHIPS: tuple[int, ...] = (1, 2)
+
+
+@cache
+def _bundled_data() -> dict[str, Any]:
+    text = resources.files("wfc3gwcs").joinpath("data/bellini2011.yaml").read_text()
+    return yaml.safe_load(text)
+
+
+#: The 10 filters with a solution, in the paper's order.
+FILTERS: tuple[str, ...] = tuple(_bundled_data()["filters"])
+
+
+def normalize_filter(filter: str) -> str:
+    """Return the canonical (upper-case) filter name, or raise ``ValueError``.
+
+    Parameters
+    ----------
+    filter : str
+        A WFC3/UVIS filter name, any case (``"f606w"``, ``"F606W"``).
+    """
+    if not isinstance(filter, str):
+        raise ValueError(f"filter must be a string, one of {FILTERS}; got {filter!r}")
+    name = filter.strip().upper()
+    if name not in FILTERS:
+        raise ValueError(f"no solution for filter {filter!r}; valid filters are {FILTERS}")
+    return name
+
+
+def normalize_chip(chip: int) -> int:
+    """Return ``chip`` as an int 1 or 2 (the paper's chip[1]/chip[2]), or raise ``ValueError``.
+
+    chip[1] is UVIS2, the first SCI extension of an ``_flt`` (CCDCHIP=2); chip[2] is UVIS1.
+    """
+    if isinstance(chip, bool) or not isinstance(chip, (int, np.integer)) or int(chip) not in CHIPS:
+        raise ValueError(
+            f"chip must be 1 (chip[1] = UVIS2, CCDCHIP=2) or 2 (chip[2] = UVIS1, CCDCHIP=1);"
+            f" got {chip!r}"
+        )
+    return int(chip)
+
+
+@dataclass(frozen=True)
+class LinearTerms:
+    """Linear terms of Table 3 for one filter.
+
+    ``dx, dy, A, B, C, D`` map chip[2] into chip[1] (pixels); ``scale, DX, DY`` put both
+    chips into the meta frame. Pixels in the paper's convention.
+    """
+
+    dx: float
+    dy: float
+    A: float
+    B: float
+    C: float
+    D: float
+    scale: float
+    DX: float
+    DY: float
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The distortion solution of one filter and one chip.
+
+    Attributes
+    ----------
+    filter : str
+        Canonical filter name.
+    chip : int
+        1 or 2 (the paper's chip[1] = UVIS2, chip[2] = UVIS1).
+    a, b : tuple of float
+        The 9 normalised polynomial coefficients (pixels) correcting x and y,
+        terms x~, y~, x~^2, x~y~, y~^2, x~^3, x~^2y~, x~y~^2, y~^3.
+    linear : LinearTerms
+        Table 3 terms; ``dx..D`` are used for chip 2 only.
+    table_x, table_y : numpy.ndarray
+        Look-up-table corrections (pixels), shape ``(18, 38)`` (rows in y, columns in x).
+    table_origin : {"zero", "fitted", "imported"}
+        Where the tables come from. The paper does not publish them, so the bundled
+        solution has ``"zero"`` tables.
+    provenance : dict
+        Free-form provenance (bibcode, source tables, notes).
+    """
+
+    filter: str
+    chip: int
+    a: tuple[float, ...]
+    b: tuple[float, ...]
+    linear: LinearTerms
+    table_x: np.ndarray = field(default_factory=lambda: np.zeros(TABLE_SHAPE))
+    table_y: np.ndarray = field(default_factory=lambda: np.zeros(TABLE_SHAPE))
+    table_origin: TableOrigin = "zero"
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "filter", normalize_filter(self.filter))
+        object.__setattr__(self, "chip", normalize_chip(self.chip))
+        for name in ("a", "b"):
+            coeffs = tuple(float(c) for c in getattr(self, name))
+            if len(coeffs) != 9 or not np.all(np.isfinite(coeffs)):
+                raise ValueError(f"{name} must hold 9 finite coefficients, got {coeffs!r}")
+            object.__setattr__(self, name, coeffs)
+        for name in ("table_x", "table_y"):
+            table = np.array(getattr(self, name), dtype=float)
+            if table.shape != TABLE_SHAPE:
+                raise ValueError(f"{name} must have shape {TABLE_SHAPE}, got {table.shape}")
+            if not np.all(np.isfinite(table)):
+                raise ValueError(f"{name} holds non-finite values")
+            table.flags.writeable = False
+            object.__setattr__(self, name, table)
+        if self.table_origin not in TABLE_ORIGINS:
+            raise ValueError(
+                f"table_origin must be one of {TABLE_ORIGINS}, got {self.table_origin!r}"
+            )
+
+    def replace(self, **changes: Any) -> Solution:
+        """Return a copy with ``changes`` applied (see :func:`dataclasses.replace`)."""
+        return dataclasses.replace(self, **changes)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Solution):
+            return NotImplemented
+        return (
+            (self.filter, self.chip, self.a, self.b, self.linear, self.table_origin)
+            == (other.filter, other.chip, other.a, other.b, other.linear, other.table_origin)
+            and np.array_equal(self.table_x, other.table_x)
+            and np.array_equal(self.table_y, other.table_y)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def bundled_solution(filter: str, chip: int) -> Solution:
+    """Return the Bellini et al. (2011) solution for ``filter`` and ``chip``.
+
+    Polynomial from Table A, linear terms from Table 3, zero look-up tables (the paper
+    does not publish their values).
+
+    Parameters
+    ----------
+    filter : str
+        One of :data:`FILTERS`, any case.
+    chip : int
+        1 (chip[1] = UVIS2) or 2 (chip[2] = UVIS1).
+    """
+    name = normalize_filter(filter)
+    chip = normalize_chip(chip)
+    data = _bundled_data()
+    poly = data["polynomial"]["coefficients"][name][f"chip{chip}"]
+    columns = data["linear"]["columns"]
+    values = data["linear"]["values"][name]
+    linear = LinearTerms(**{("scale" if c == "SCALE" else c): float(v)
+                            for c, v in zip(columns, values, strict=True)})
+    provenance = {
+        "bibcode": data["reference"]["bibcode"],
+        "polynomial": "Table A",
+        "linear": "Table 3",
+        "tables": "zero placeholder: values not published in the paper",
+    }
+    return Solution(name, chip, poly["a"], poly["b"], linear, provenance=provenance)
