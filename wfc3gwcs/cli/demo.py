@@ -6,8 +6,9 @@ import argparse
 
 import numpy as np
 
-from ..distortion import distortion_model
-from ..solution import FILTERS
+from ..distortion import correction_model, distortion_model
+from ..examples import full_chip_grid
+from ..solution import FILTERS, bundled_solution
 
 
 def add_parser(subparsers) -> None:
@@ -27,7 +28,7 @@ def correction_summary(step: int = 64) -> list[dict]:
     """
     if step < 1:
         raise ValueError(f"step must be >= 1, got {step}")
-    y, x = np.mgrid[0:2051:step, 0:4096:step].astype(float)
+    x, y = full_chip_grid(step)
     rows = []
     for name in FILTERS:
         for chip in (1, 2):
@@ -35,14 +36,11 @@ def correction_summary(step: int = 64) -> list[dict]:
             X, Y = model(x, y)
             xi, yi = model.inverse(X, Y)
             cx, cy = model(2047.5, 1023.5)
-            if chip == 1:
-                dx, dy = X - (x + 0.5), Y - (y + 0.5) - 200.0
-            else:
-                dx, dy = (np.full_like(X, np.nan),) * 2
+            xc, yc = correction_model(bundled_solution(name, chip))(x + 0.5, y + 0.5)
             rows.append({
                 "filter": name, "chip": chip, "points": x.size,
                 "centre_X": float(cx), "centre_Y": float(cy),
-                "max_shift": float(np.nanmax(np.hypot(dx, dy))) if chip == 1 else float("nan"),
+                "max_shift": float(np.max(np.hypot(xc - x - 0.5, yc - y - 0.5))),
                 "round_trip": float(max(np.abs(xi - x).max(), np.abs(yi - y).max())),
             })
     return rows
@@ -56,9 +54,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'filter':<7} {'chip':>4} {'centre X':>10} {'centre Y':>10} {'max shift':>10}"
           f" {'round trip':>11}")
     for r in rows:
-        shift = "" if np.isnan(r["max_shift"]) else f"{r['max_shift']:.3f}"
         print(f"{r['filter']:<7} {r['chip']:>4} {r['centre_X']:>10.3f} {r['centre_Y']:>10.3f}"
-              f" {shift:>10} {r['round_trip']:>11.1e}")
+              f" {r['max_shift']:>10.3f} {r['round_trip']:>11.1e}")
     print("centre = meta (X, Y) of the chip's central pixel; max shift = largest distortion"
-          " correction on chip[1] (px); round trip = max |inverse(forward(p)) - p| (px)")
+          " correction (polynomial + table) in the chip's own frame (px); round trip = max |inverse(forward(p)) - p| (px)")
     return 0

@@ -1,0 +1,53 @@
+"""Canonical example objects, reused by the tests, the benchmarks and the docs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .distortion import distortion_model
+from .models.lithographic import LithographicGrid, LithographicTable
+from .solution import Solution, bundled_solution
+
+__all__ = [
+    "example_model",
+    "example_solution_with_tables",
+    "example_table",
+    "full_chip_grid",
+]
+
+
+def example_table(chip: int = 1, amplitude: float = 0.02, seed: int = 0) -> LithographicTable:
+    """Return a look-up table with random values of about ``amplitude`` pixels.
+
+    Neighbouring segments get independent values, so the table jumps at the lithographic
+    lines like the real one (Sect. 3); deterministic for a given ``seed``.
+    """
+    grid = LithographicGrid.for_chip(chip)
+    rng = np.random.default_rng(seed)
+    tx = amplitude * rng.standard_normal(grid.shape)
+    ty = amplitude * rng.standard_normal(grid.shape)
+    return LithographicTable(tx, ty, grid=grid, name="lithographic_table")
+
+
+def example_solution_with_tables(filter: str = "F606W", chip: int = 1, seed: int = 0,
+                                 amplitude: float = 0.02) -> Solution:
+    """Return the bundled solution of ``filter``/``chip`` with :func:`example_table` tables."""
+    table = example_table(chip, amplitude, seed)
+    return bundled_solution(filter, chip).replace(
+        table_x=table.table_x, table_y=table.table_y, table_origin="fitted",
+        provenance={"note": f"synthetic tables, seed {seed}, amplitude {amplitude} px"},
+    )
+
+
+def example_model(filter: str = "F606W", chip: int = 1, tables: bool = False):
+    """Return ``distortion_model(filter, chip)``, with synthetic tables if ``tables``."""
+    if tables:
+        return distortion_model(filter, chip,
+                                solution=example_solution_with_tables(filter, chip))
+    return distortion_model(filter, chip)
+
+
+def full_chip_grid(step: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(x, y)`` of every ``step``-th pixel centre of a full chip, astropy pixels."""
+    y, x = np.mgrid[0:2051:step, 0:4096:step]
+    return x.astype(float), y.astype(float)
