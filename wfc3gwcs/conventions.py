@@ -73,7 +73,8 @@ def check_finite(*arrays: np.ndarray, names: tuple[str, ...] = ("x", "y")) -> No
         bad = ~np.isfinite(arr)
         if bad.any():
             idx = np.argwhere(bad)[0] if arr.ndim else ()
+            where = tuple(int(i) for i in idx)
             raise ValueError(
-                f"non-finite input {name}={arr[tuple(idx)]!r} at index {tuple(int(i) for i in idx)}"
+                f"non-finite input {name}={arr[tuple(idx)]!r} at index {where}"
                 f" ({int(bad.sum())} non-finite value(s) in all); positions must be finite"
             )

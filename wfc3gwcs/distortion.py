@@ -19,8 +19,8 @@ from astropy.modeling.models import Identity, Shift
 
 from .conventions import CHIP_SHAPE_XY, PAPER_MINUS_ASTROPY
 from .models.inverse import CorrectionInverse
-from .models.lithographic import LithographicTable
 from .models.linear import chip2_to_chip1, to_meta
+from .models.lithographic import LithographicTable
 from .models.polynomial import normalised_polynomial
 from .solution import Solution, bundled_solution
 

@@ -57,5 +57,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"{r['filter']:<7} {r['chip']:>4} {r['centre_X']:>10.3f} {r['centre_Y']:>10.3f}"
               f" {r['max_shift']:>10.3f} {r['round_trip']:>11.1e}")
     print("centre = meta (X, Y) of the chip's central pixel; max shift = largest distortion"
-          " correction (polynomial + table) in the chip's own frame (px); round trip = max |inverse(forward(p)) - p| (px)")
+          " correction (polynomial + table)\nin the chip's own frame (px); round trip = max"
+          " |inverse(forward(p)) - p| (px)")
     return 0

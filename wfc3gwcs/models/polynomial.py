@@ -47,7 +47,8 @@ def normalised_polynomial(a: Sequence[float], b: Sequence[float]) -> Model:
     (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
     normalise = (Shift(-cx) | Scale(1.0 / nx)) & (Shift(-cy) | Scale(1.0 / ny))
     normalise.name = "normalise"
-    model = normalise | Mapping((0, 1, 0, 1)) | (_polynomial(a, "poly_x") & _polynomial(b, "poly_y"))
+    pair = _polynomial(a, "poly_x") & _polynomial(b, "poly_y")
+    model = normalise | Mapping((0, 1, 0, 1)) | pair
     model.name = "polynomial"
     return model
 
