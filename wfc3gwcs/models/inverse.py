@@ -10,7 +10,10 @@ from astropy.modeling import Model
 from ..conventions import POLY_CENTRE, POLY_NORM
 from .lithographic import LithographicTable
 
-__all__ = ["CorrectionInverse"]
+__all__ = ["EDGE_SLACK", "CorrectionInverse"]
+
+#: Preimages this far (pixels) outside the chip's edge are taken as on the edge.
+EDGE_SLACK: float = 1e-7
 
 # Powers (i, j) of x~^i y~^j for the Table A terms w = 1..9.
 _POWERS = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
@@ -147,7 +150,13 @@ class CorrectionInverse(Model):
             x_out[moved], y_out[moved] = xm, ym
             ok = ok1.copy()
             ok[moved] = ok2
-        on_chip = ~self.table.outside(x_out, y_out)
+        # A preimage on the chip's edge may come out a rounding error outside it: accept
+        # and clip points within EDGE_SLACK px, so the forward map takes them back.
+        (x0, x1), (y0, y1) = grid.domain
+        with np.errstate(invalid="ignore"):
+            on_chip = ((x_out >= x0 - EDGE_SLACK) & (x_out <= x1 + EDGE_SLACK)
+                       & (y_out >= y0 - EDGE_SLACK) & (y_out <= y1 + EDGE_SLACK))
+        x_out, y_out = np.clip(x_out, x0, x1), np.clip(y_out, y0, y1)
         return x_out, y_out, finite & ok & on_chip
 
     def evaluate(self, xc, yc):
@@ -160,8 +169,8 @@ class CorrectionInverse(Model):
                 i = int(np.argmin(ok))
                 raise ValueError(
                     f"{int((~ok).sum())} point(s) have no preimage on the chip (non-finite,"
-                    f" off the detector or not converged), first (xc, yc) = ({xcf[i]!r},"
-                    f" {ycf[i]!r}) (paper convention). Pass bounds_error=False to get"
+                    f" off the detector or not converged), first (xc, yc) = ({float(xcf[i])!r},"
+                    f" {float(ycf[i])!r}) (paper convention). Pass bounds_error=False to get"
                     " fill_value there instead."
                 )
             x = np.where(ok, x, self.fill_value)

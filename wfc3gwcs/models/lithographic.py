@@ -263,7 +263,7 @@ class LithographicTable(Model):
                 (x0, x1), (y0, y1) = self.grid.domain
                 raise ValueError(
                     f"{int(bad.sum())} point(s) outside the look-up table's domain, first"
-                    f" (x, y) = ({x[i]!r}, {y[i]!r}) (paper convention); valid:"
+                    f" (x, y) = ({float(x[i])!r}, {float(y[i])!r}) (paper convention); valid:"
                     f" {x0} <= x <= {x1}, {y0} <= y <= {y1}, finite."
                     " Pass bounds_error=False to get fill_value there instead."
                 )

@@ -1,0 +1,190 @@
+"""distortion_model: the whole chain against values worked by hand from the paper."""
+
+import numpy as np
+import pytest
+from astropy.modeling import CompoundModel
+from astropy.modeling.models import AffineTransformation2D, Polynomial2D, Shift
+from paper_reference import paper_reference
+
+import wfc3gwcs
+from wfc3gwcs.distortion import chip_to_meta_model, correction_model
+from wfc3gwcs.examples import example_model, example_solution_with_tables
+from wfc3gwcs.models import chip2_to_chip1, normalised_polynomial, polynomial_coefficients
+from wfc3gwcs.solution import bundled_solution
+
+
+def test_chip2_centre_lands_where_sect_5_1_says():
+    # Sect. 5.1: chip[2]'s (2048, 1024), corrected, is at (2045.98, 3097.41) in chip[1]'s frame.
+    lin = bundled_solution("F606W", 2).linear
+    affine = chip2_to_chip1(lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D)
+    x, y = affine(2048.0, 1024.0)
+    assert (x, y) == pytest.approx((2045.98, 3097.41), abs=1e-9)
+
+
+def test_full_chain_at_chip2_centre():
+    # Raw (2048, 1024) paper = (2047.5, 1023.5) astropy; the polynomial vanishes there.
+    X, Y = wfc3gwcs.distortion_model("F606W", 2)(2047.5, 1023.5)
+    s = 0.999997
+    assert X == pytest.approx(2048 + s * (2045.98 - 2048), abs=1e-9)
+    assert Y == pytest.approx(1024 + s * (3097.41 - 1024) + 200, abs=1e-9)
+
+
+def test_chip1_corner_by_hand():
+    # Paper (4096, 2048): x~ = y~ = 1, every term contributes its coefficient (Table A).
+    sol = bundled_solution("F814W", 1)
+    xc, yc = 4096 + sum(sol.a), 2048 + sum(sol.b)
+    lin = sol.linear
+    X, Y = wfc3gwcs.distortion_model("F814W", 1)(4095.5, 2047.5)
+    assert X == pytest.approx(2048 + lin.scale * (xc - 2048) + lin.DX, abs=1e-9)
+    assert Y == pytest.approx(1024 + lin.scale * (yc - 1024) + lin.DY + 200, abs=1e-9)
+
+
+def test_matches_paper_formulas_every_filter_and_chip(filter_chip, rng):
+    x, y = rng.uniform(-0.5, 4095.5, 2000), rng.uniform(-0.5, 2050.5, 2000)
+    X, Y = wfc3gwcs.distortion_model(*filter_chip)(x, y)
+    Xr, Yr = paper_reference(bundled_solution(*filter_chip), x + 0.5, y + 0.5)
+    np.testing.assert_allclose(X, Xr, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(Y, Yr, rtol=0, atol=1e-9)
+
+
+def test_matches_paper_formulas_with_tables(rng):
+    for chip in (1, 2):
+        sol = example_solution_with_tables("F438W", chip)
+        x, y = rng.uniform(-0.5, 4095.5, 5000), rng.uniform(-0.5, 2050.5, 5000)
+        X, Y = wfc3gwcs.distortion_model("F438W", chip, solution=sol)(x, y)
+        Xr, Yr = paper_reference(sol, x + 0.5, y + 0.5)
+        np.testing.assert_allclose(X, Xr, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(Y, Yr, rtol=0, atol=1e-9)
+
+
+def test_each_coefficient_is_its_terms_largest_contribution(filter_chip):
+    sol = bundled_solution(*filter_chip)
+    y, x = np.mgrid[0:2051:8, 0:4097:8].astype(float)  # paper convention, whole chip
+    y = np.append(y.ravel(), 2051.0)
+    x = np.append(x.ravel(), 4096.0)
+    for w in range(9):
+        for coeffs in (sol.a, sol.b):
+            single = [0.0] * 9
+            single[w] = coeffs[w]
+            if coeffs[w] == 0:
+                continue
+            dx, dy = normalised_polynomial(single, [0.0] * 9)(x, y)
+            peak = np.abs(dx).max()
+            # |x~| <= 1 and |y~| <= 1027/1024 over the chip: the peak is the coefficient,
+            # up to the 0.3% the chip extends past y~ = 1.
+            assert abs(coeffs[w]) <= peak * (1 + 1e-12)
+            assert peak <= abs(coeffs[w]) * (1027 / 1024) ** 3 * (1 + 1e-12)
+            assert dy.max() == 0
+
+
+def test_polynomial2d_carries_normalised_coefficients():
+    sol = bundled_solution("F606W", 1)
+    poly = normalised_polynomial(sol.a, sol.b)
+    px, py = poly["poly_x"], poly["poly_y"]
+    assert isinstance(px, Polynomial2D) and px.degree == 3
+    assert polynomial_coefficients(px) == sol.a and polynomial_coefficients(py) == sol.b
+    assert (py.c1_0.value, py.c0_1.value, py.c2_0.value) == (129.384, 1.868, 0.622)
+    assert py.c0_0.value == 0 and px.c0_0.fixed
+
+
+def test_correction_is_added():
+    # '+' sign (checked against the official solution, issue 2): at paper (4096, 1024),
+    # x~ = 1, y~ = 0, y is corrected by + b1 + b3 + b6 = 129.384 + 0.622 + 0.026.
+    corr = correction_model(bundled_solution("F606W", 1))
+    xc, yc = corr(4096.0, 1024.0)
+    assert yc == pytest.approx(1024 + 129.384 + 0.622 + 0.026, abs=1e-12)
+    assert xc == pytest.approx(4096 + 12.044 + 0.183, abs=1e-12)
+
+
+def test_chip2_map_is_near_conformal_with_2048_normalisation():
+    # The paper's A ~ D and B ~ -C hold for the matrix only with phx = (xc2 - 2048)/2048.
+    for name in wfc3gwcs.FILTERS:
+        lin = bundled_solution(name, 2).linear
+        m = chip2_to_chip1(lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D).matrix.value
+        assert abs(m[0, 0] - m[1, 1]) < 1e-5 and abs(m[0, 1] + m[1, 0]) < 4e-5
+        # with 4096 the diagonal would differ by |A|/4096 ~ 0.003
+        assert abs((1 + lin.A / 4096) - m[1, 1]) > 2e-3
+
+
+def test_model_structure_is_inspectable():
+    model = wfc3gwcs.distortion_model("F606W", 2)
+    assert isinstance(model, CompoundModel)
+    assert model.inputs == ("x", "y") and model.outputs == ("X", "Y")
+    assert isinstance(model["chip2_to_chip1"], AffineTransformation2D)
+    assert isinstance(model["to_meta"], AffineTransformation2D)
+    assert isinstance(model["lithographic_table"], wfc3gwcs.LithographicTable)
+    assert model.name == "wfc3uvis_f606w_chip2"
+    assert "chip2_to_chip1" not in [m.name for m in wfc3gwcs.distortion_model("F606W", 1)]
+    bbox = model.bounding_box
+    assert (bbox["x"].lower, bbox["x"].upper) == (-0.5, 4095.5)
+    assert (bbox["y"].lower, bbox["y"].upper) == (-0.5, 2050.5)
+
+
+def test_composes_with_other_models():
+    model = wfc3gwcs.distortion_model("F555W", 1)
+    shifted = (Shift(10) & Shift(20)) | model
+    assert shifted(0.0, 0.0) == model(10.0, 20.0)
+    both = model & model
+    assert both(1.0, 2.0, 3.0, 4.0) == (*model(1.0, 2.0), *model(3.0, 4.0))
+    diff = model - model
+    assert diff(100.0, 100.0) == (0.0, 0.0)
+    assert isinstance(chip_to_meta_model(bundled_solution("F555W", 2)), CompoundModel)
+
+
+@pytest.mark.parametrize("shape", [(), (7,), (3, 4), (2, 3, 5)])
+def test_shapes_are_kept(shape, rng):
+    model = wfc3gwcs.distortion_model("F336W", 2)
+    x, y = rng.uniform(0, 4095, shape), rng.uniform(0, 2050, shape)
+    X, Y = model(x, y)
+    assert np.shape(X) == shape and np.shape(Y) == shape
+    xi, yi = model.inverse(X, Y)
+    assert np.shape(xi) == shape and np.shape(yi) == shape
+
+
+def test_lists_and_scalar_broadcast():
+    model = wfc3gwcs.distortion_model("F336W", 1)
+    X, Y = model([1.0, 2.0, 3.0], 5.0)
+    assert X.shape == (3,) and Y.shape == (3,)
+    np.testing.assert_array_equal(X, model(np.array([1.0, 2.0, 3.0]), np.full(3, 5.0))[0])
+
+
+def test_filter_case_and_errors():
+    assert wfc3gwcs.distortion_model("f606w", 1)(5.0, 5.0) == (
+        wfc3gwcs.distortion_model("F606W", 1)(5.0, 5.0))
+    with pytest.raises(ValueError, match=r"'F600W'.*F225W"):
+        wfc3gwcs.distortion_model("F600W", 1)
+    with pytest.raises(ValueError, match="chip must be 1"):
+        wfc3gwcs.distortion_model("F606W", 3)
+
+
+def test_bad_inputs_raise():
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    with pytest.raises(ValueError, match="outside"):
+        model(np.nan, 5.0)
+    with pytest.raises(ValueError, match="outside"):
+        model([1.0, np.inf], [1.0, 1.0])
+    with pytest.raises(ValueError, match="outside"):
+        model(5000.0, 5.0)
+    with pytest.raises(ValueError):
+        model(np.zeros(3), np.zeros(4))
+
+
+def test_bounds_error_false_gives_nan_off_chip():
+    model = wfc3gwcs.distortion_model("F606W", 1, bounds_error=False)
+    X, Y = model([10.0, -2.0], [10.0, 10.0])
+    assert np.isfinite(X[0]) and np.isnan(X[1]) and np.isnan(Y[1])
+    X, Y = model(np.array([10.0, -2.0]), np.array([10.0, 10.0]), with_bounding_box=True)
+    assert np.isfinite(X[0]) and np.isnan(X[1])
+
+
+def test_solution_must_match_filter_and_chip():
+    sol = bundled_solution("F606W", 1)
+    with pytest.raises(ValueError, match="F606W chip 1"):
+        wfc3gwcs.distortion_model("F814W", 1, solution=sol)
+
+
+def test_example_model_with_tables_differs_by_table_size():
+    plain, tabled = example_model("F606W", 1), example_model("F606W", 1, tables=True)
+    x, y = np.linspace(0, 4095, 100), np.linspace(0, 2050, 100)
+    d = np.hypot(*(np.array(tabled(x, y)) - np.array(plain(x, y))))
+    assert 0 < d.max() < 0.2

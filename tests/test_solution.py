@@ -1,0 +1,105 @@
+"""The bundled solution: transcription of Tables A and 3, provenance, name checks."""
+
+from importlib import resources
+
+import numpy as np
+import pytest
+import yaml
+
+import wfc3gwcs
+from wfc3gwcs.solution import bundled_solution, normalize_chip, normalize_filter
+
+PAPER_FILTERS = ("F225W", "F275W", "F336W", "F390W", "F438W", "F555W", "F606W", "F775W",
+                 "F814W", "F850LP")
+
+
+def test_filters_are_the_papers_ten():
+    assert wfc3gwcs.FILTERS == PAPER_FILTERS
+
+
+def test_table2_f606w_values_where_tables_agree():
+    # Table 2 of the paper (F606W), terms w = 1..9, for the columns that match Table A.
+    s1, s2 = bundled_solution("F606W", 1), bundled_solution("F606W", 2)
+    assert s1.a == (0, 0, 12.044, -6.222, 0.065, 0.183, -0.054, 0.033, 0.023)
+    assert s1.b[:8] == (129.384, 1.868, 0.622, 5.526, -3.211, 0.026, 0.080, -0.034)
+    assert s2.a[:2] + s2.a[3:] == (0, 0, -6.069, 0.001, 0.096, 0.037, 0.076, 0.036)
+    assert s2.b[:6] + s2.b[7:] == (140.280, -4.251, 0.762, 5.462, -3.063, 0.156, -0.020, 0.049)
+
+
+def test_table_a_is_used_where_table2_disagrees_and_it_is_recorded():
+    s1, s2 = bundled_solution("F606W", 1), bundled_solution("F606W", 2)
+    assert (s1.b[8], s2.a[2], s2.b[6]) == (0.009, 11.959, 0.009)
+    data = yaml.safe_load(resources.files("wfc3gwcs").joinpath("data/bellini2011.yaml")
+                          .read_text())
+    entries = data["polynomial"]["table2_discrepancies"]["entries"]
+    found = {(e["chip"], e["coefficient"]): (e["table_A"], e["table_2"]) for e in entries}
+    assert found == {(1, "b_9"): (0.009, -0.009), (2, "a_3"): (11.959, 11.960),
+                     (2, "b_7"): (0.009, -0.009)}
+
+
+def test_table_a_spot_values_other_filters():
+    assert bundled_solution("F225W", 1).b[0] == 129.230
+    assert bundled_solution("F336W", 2).a[5] == -0.151
+    assert bundled_solution("F850LP", 2).a[3] == -5.985
+    assert bundled_solution("F775W", 1).a[8] == 0.075
+
+
+def test_table3_rows():
+    lin = bundled_solution("F606W", 2).linear
+    assert (lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D) == (-2.020, 2073.410, -12.035, -2.367,
+                                                          2.363, -12.031)
+    assert (lin.scale, lin.DX, lin.DY) == (0.999997, 0.0, 0.0)
+    f775 = bundled_solution("F775W", 1).linear
+    assert (f775.scale, f775.DX, f775.DY) == (1.000004, 0.260, -1.470)
+
+
+def test_every_solution_degenerate_terms_are_zero(filter_chip):
+    sol = bundled_solution(*filter_chip)
+    # a_1 = a_2 = 0 in all of Table A (the x-correction's linear terms are degenerate).
+    assert sol.a[:2] == (0.0, 0.0)
+    assert sol.table_origin == "zero"
+    assert not sol.table_x.any() and not sol.table_y.any()
+    assert sol.provenance["bibcode"] == "2011PASP..123..622B"
+
+
+def test_filter_names_are_case_insensitive():
+    assert normalize_filter("f606w") == "F606W"
+    assert normalize_filter(" F850lp ") == "F850LP"
+
+
+@pytest.mark.parametrize("bad", ["F606", "F110W", "", 606])
+def test_unknown_filter_names_value_and_valid_ones(bad):
+    with pytest.raises(ValueError) as err:
+        normalize_filter(bad)
+    assert repr(bad) in str(err.value)
+    assert "F606W" in str(err.value) and "F850LP" in str(err.value)
+
+
+@pytest.mark.parametrize("bad", [0, 3, "1", 1.0, True, None])
+def test_bad_chip_names_value(bad):
+    with pytest.raises(ValueError, match="chip must be 1"):
+        normalize_chip(bad)
+
+
+def test_solution_rejects_bad_tables():
+    sol = bundled_solution("F606W", 1)
+    with pytest.raises(ValueError, match="shape"):
+        sol.replace(table_x=np.zeros((18, 37)))
+    bad = np.zeros((18, 38))
+    bad[3, 4] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        sol.replace(table_y=bad)
+    with pytest.raises(ValueError, match="table_origin"):
+        sol.replace(table_origin="guessed")
+    with pytest.raises(ValueError, match="9 finite"):
+        sol.replace(a=sol.a[:8])
+
+
+def test_solution_tables_are_read_only_and_equality():
+    sol = bundled_solution("F606W", 1)
+    with pytest.raises(ValueError):
+        sol.table_x[0, 0] = 1.0
+    assert sol == bundled_solution("f606w", 1)
+    table = np.zeros((18, 38))
+    table[0, 0] = 0.01
+    assert sol.replace(table_x=table) != sol
