@@ -1,0 +1,36 @@
+"""ASDF serialisation of the wfc3gwcs models and solutions with the package's own schemas.
+
+The schemas and the manifest live in the top-level ``schemas/`` folder of the source tree
+and are installed as ``wfc3gwcs/asdf/schemas``; asdf finds them through the
+``asdf.resource_mappings`` entry point (:func:`~wfc3gwcs.asdf.extension.get_resource_mappings`)
+and the converters through ``asdf.extensions``
+(:func:`~wfc3gwcs.asdf.extension.get_extensions`). See ``docs/asdf.md``.
+
+Tags (``asdf://wfc3gwcs.org/wfc3gwcs/tags/<name>-1.0.0``):
+
+* ``lithographic_table``: :class:`~wfc3gwcs.models.LithographicTable`;
+* ``correction_inverse``: :class:`~wfc3gwcs.models.CorrectionInverse`;
+* ``solution``: :class:`~wfc3gwcs.solution.Solution` with its model chain and provenance.
+"""
+
+from .extension import (
+    EXTENSION_URI,
+    MANIFEST_URI,
+    SCHEMA_URI_PREFIX,
+    TAG_URI_PREFIX,
+    get_extensions,
+    get_resource_mappings,
+)
+from .files import FileFormatError, load, save
+
+__all__ = [
+    "EXTENSION_URI",
+    "MANIFEST_URI",
+    "SCHEMA_URI_PREFIX",
+    "TAG_URI_PREFIX",
+    "FileFormatError",
+    "get_extensions",
+    "get_resource_mappings",
+    "load",
+    "save",
+]

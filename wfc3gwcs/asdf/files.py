@@ -1,0 +1,190 @@
+"""``save`` and ``load``: write and read wfc3gwcs objects as validated ASDF files.
+
+A file holds one object under a key of the ASDF tree that says what it is:
+
+* ``solution``: a :class:`~wfc3gwcs.solution.Solution` (tag ``solution-1.0.0``);
+* ``wcs``: a :class:`gwcs.wcs.WCS` (gwcs's own tag, as gwcs and jwst write it);
+* ``model``: any ``astropy.modeling`` model, e.g. :func:`wfc3gwcs.distortion_model`.
+
+Writes are atomic: the file is written to a temporary file in the target's directory and
+moved into place with :func:`os.replace` (or hard-linked when not overwriting), so a
+failure never leaves a partial file behind, neither at the target nor as a temporary.
+Reads validate the tree against every schema (asdf 6 does not by default), turn
+conversion failures into errors, and refuse tags this version of wfc3gwcs does not know.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+import asdf
+from asdf.exceptions import AsdfConversionWarning, ValidationError
+from asdf.tagged import Tagged
+
+from .extension import TAG_URI_PREFIX
+
+__all__ = ["KEYS", "FileFormatError", "load", "save"]
+
+#: Tree keys, one per kind of object, in the order :func:`load` looks for them.
+KEYS: tuple[str, ...] = ("solution", "wcs", "model")
+
+
+class FileFormatError(ValueError):
+    """An ASDF file is not a valid wfc3gwcs file; the message names the problem."""
+
+
+def _key_for(obj: Any) -> str:
+    from astropy.modeling import Model
+    from gwcs import WCS
+
+    from ..solution import Solution
+
+    if isinstance(obj, Solution):
+        return "solution"
+    if isinstance(obj, WCS):
+        return "wcs"
+    if isinstance(obj, Model):
+        return "model"
+    raise TypeError(
+        f"cannot save a {type(obj).__name__}: expected a wfc3gwcs Solution, a gwcs.WCS or an"
+        " astropy.modeling Model"
+    )
+
+
+def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Write ``obj`` to the ASDF file ``path``, atomically.
+
+    Parameters
+    ----------
+    obj : Solution, gwcs.WCS or astropy.modeling.Model
+        The object. Model inputs keep their own pixel convention (``distortion_model``
+        takes astropy pixels, centre of first pixel at 0, and returns the meta frame in the
+        paper's convention, centre of pixel (1, 1) at (0.5, 0.5)); nothing is converted.
+    path : str or path-like
+        Target file. Its directory must exist.
+    overwrite : bool
+        Replace an existing file (default False: raise ``FileExistsError``).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists and ``overwrite`` is False.
+    TypeError, ValueError, asdf.exceptions.ValidationError
+        If ``obj`` cannot be serialised (e.g. a table with NaN values); no file is left
+        behind.
+    """
+    path = Path(path)
+    key = _key_for(obj)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            asdf.AsdfFile({key: obj}).write_to(stream)
+            stream.flush()
+            os.fsync(stream.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        if overwrite:
+            os.replace(tmp, path)
+        else:
+            os.link(tmp, path)  # fails if path appeared meanwhile: never clobbers
+            tmp.unlink()
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def _unknown_tags(node: Any, found: list[str]) -> list[str]:
+    """Collect the tags of nodes asdf left unconverted (no converter for that tag)."""
+    if isinstance(node, Tagged):
+        found.append(node._tag)
+    if isinstance(node, dict):
+        for value in node.values():
+            _unknown_tags(value, found)
+    elif isinstance(node, (list, tuple)):
+        for value in node:
+            _unknown_tags(value, found)
+    return found
+
+
+def _supported_tags() -> list[str]:
+    manager = asdf.AsdfFile().extension_manager
+    return sorted(
+        tag.tag_uri
+        for ext in manager.extensions
+        for tag in ext.tags
+        if tag.tag_uri.startswith(TAG_URI_PREFIX)
+    )
+
+
+def _explain_tag(tag: str) -> str:
+    if tag.startswith(TAG_URI_PREFIX):
+        return (f"unsupported tag {tag!r}: this wfc3gwcs reads {_supported_tags()};"
+                " the file was probably written by a newer version")
+    return f"unknown tag {tag!r}: no installed asdf extension handles it"
+
+
+def load(path: str | os.PathLike[str]) -> Any:
+    """Read the object stored by :func:`save` (or another tool) in the ASDF file ``path``.
+
+    The tree is validated against its schemas; a node that fails a schema, fails the
+    checks a schema cannot express (monotonic boundaries, table shapes, finite values) or
+    has a tag no installed extension knows raises :class:`FileFormatError` naming the
+    problem and where it is.
+
+    Parameters
+    ----------
+    path : str or path-like
+        An ASDF file with exactly one of the keys ``solution``, ``wcs``, ``model``.
+
+    Returns
+    -------
+    Solution, gwcs.WCS or astropy.modeling.Model
+        The object, with its arrays loaded into memory (the file is closed).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
+    with warnings.catch_warnings(record=True) as caught, asdf.config_context() as config:
+        warnings.simplefilter("always")
+        config.validate_on_read = True
+        config.warn_on_failed_conversion = False
+        config.lazy_tree = False
+        try:
+            with asdf.open(path, lazy_load=False, memmap=False) as af:
+                tree = dict(af.tree)
+        except ValidationError as exc:
+            where = "/".join(str(p) for p in exc.absolute_path) or "(root)"
+            raise FileFormatError(f"{path}: schema validation failed at {where}:"
+                                  f" {exc.message}") from exc
+        except (ValueError, TypeError, KeyError) as exc:
+            raise FileFormatError(f"{path}: {exc}") from exc
+    unknown = _unknown_tags(tree, [])
+    if unknown:
+        raise FileFormatError(f"{path}: {_explain_tag(unknown[0])}")
+    for w in caught:
+        if issubclass(w.category, AsdfConversionWarning):
+            raise FileFormatError(f"{path}: {w.message}")
+    keys = [k for k in KEYS if k in tree]
+    if len(keys) != 1:
+        raise FileFormatError(
+            f"{path}: expected exactly one of the keys {list(KEYS)} in the ASDF tree, found"
+            f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
+        )
+    return tree[keys[0]]
