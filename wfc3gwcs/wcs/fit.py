@@ -1,0 +1,207 @@
+"""Least-squares fit of a :class:`~wfc3gwcs.wcs.pointing.Pointing` to known sky positions.
+
+Given meta-frame positions ``(X, Y)`` (paper convention) and their sky positions (from a
+header's own WCS, say) on one or both chips, solve the 4-parameter conformal map of the
+meta frame onto the tangent plane: tangent point (the shift), orientation and scale, or
+with ``fix_scale`` only shift and orientation at 39.773 mas/pixel x VAFACTOR.
+
+The fit is linear in the tangent plane for a given tangent point; the tangent point is
+then moved to the fitted position of the reference point and the fit repeated until the
+move is below 1e-9 arcsec (two or three passes). Residuals are measured on the final
+tangent plane and converted to pixels with the fitted scale.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..conventions import PLATE_SCALE_MAS
+from .pointing import REFERENCE_META, Pointing
+from .transforms import tangent_to_world
+
+__all__ = ["PointingFit", "fit_pointing", "mean_direction"]
+
+log = logging.getLogger("wfc3gwcs.wcs")
+
+_MAX_PASSES = 20
+_CONVERGED_ARCSEC = 1e-9
+
+
+@dataclass(frozen=True)
+class PointingFit:
+    """Result of :func:`fit_pointing`: the pointing and how well it fits.
+
+    Attributes
+    ----------
+    pointing : Pointing
+        The fitted pointing.
+    rms_px, max_px : float
+        Root-mean-square and largest residual (length of the 2-D residual vector) between the
+        model and the given sky positions, in pixels (arcsec / fitted scale).
+    n_points : int
+        Number of positions fitted.
+    fixed_scale : bool
+        Whether the scale was held at 39.773 mas/pixel x VAFACTOR.
+    scale_mas : float
+        Fitted scale, mas per meta pixel.
+    nominal_scale_mas : float
+        39.773 x VAFACTOR, mas per meta pixel.
+    per_group : dict
+        ``{label: (rms_px, max_px, n)}`` for each group of points (e.g. each chip).
+    passes : int
+        Number of tangent-point passes until convergence.
+    """
+
+    pointing: Pointing
+    rms_px: float
+    max_px: float
+    n_points: int
+    fixed_scale: bool
+    scale_mas: float
+    nominal_scale_mas: float
+    per_group: dict = field(default_factory=dict)
+    passes: int = 0
+
+    @property
+    def scale_offset(self) -> float:
+        """Fractional difference ``scale / (39.773 x VAFACTOR) - 1``."""
+        return self.scale_mas / self.nominal_scale_mas - 1.0
+
+    def as_dict(self) -> dict:
+        """Return the report as plain Python values (for ASDF, YAML or JSON)."""
+        return {
+            "pointing": self.pointing.as_dict(),
+            "rms_px": self.rms_px, "max_px": self.max_px, "n_points": self.n_points,
+            "fixed_scale": self.fixed_scale, "scale_mas": self.scale_mas,
+            "nominal_scale_mas": self.nominal_scale_mas, "scale_offset": self.scale_offset,
+            "per_group": {str(k): {"rms_px": v[0], "max_px": v[1], "n_points": v[2]}
+                          for k, v in self.per_group.items()},
+            "passes": self.passes,
+        }
+
+    def summary(self) -> str:
+        """Return a one-line human-readable summary."""
+        p = self.pointing
+        mode = "fixed" if self.fixed_scale else "fitted"
+        return (f"tangent point RA {p.ra:.7f} Dec {p.dec:+.7f} deg, orientation"
+                f" {p.orientation:.4f} deg, scale {self.scale_mas:.5f} mas/px ({mode};"
+                f" 39.773 x VAFACTOR = {self.nominal_scale_mas:.5f}, offset"
+                f" {self.scale_offset:+.2e}); residuals rms {self.rms_px:.4f} px, max"
+                f" {self.max_px:.4f} px over {self.n_points} points")
+
+
+def mean_direction(ra: np.ndarray, dec: np.ndarray) -> tuple[float, float]:
+    """Return the (ra, dec) in degrees of the mean unit vector of the given directions."""
+    r, d = np.radians(ra), np.radians(dec)
+    v = np.array([np.mean(np.cos(d) * np.cos(r)), np.mean(np.cos(d) * np.sin(r)),
+                  np.mean(np.sin(d))])
+    v /= np.linalg.norm(v)
+    return (math.degrees(math.atan2(v[1], v[0])) % 360.0,
+            math.degrees(math.asin(np.clip(v[2], -1.0, 1.0))))
+
+
+def _as_flat(groups: Sequence[tuple[np.ndarray, ...]]):
+    arrays = [tuple(np.asarray(a, dtype=float).ravel() for a in g) for g in groups]
+    for g in arrays:
+        if len({a.size for a in g}) != 1:
+            raise ValueError("each group needs X, Y, ra, dec of the same size")
+    return arrays
+
+
+def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
+                 sky: Sequence[tuple[np.ndarray, np.ndarray]], *, vafactor: float = 1.0,
+                 fix_scale: bool = False,
+                 reference: tuple[float, float] = REFERENCE_META,
+                 labels: Sequence[str] | None = None) -> PointingFit:
+    """Fit the pointing of the meta frame to sky positions, all groups jointly.
+
+    Parameters
+    ----------
+    meta : sequence of (X, Y)
+        One pair of arrays per group (e.g. per chip): meta positions, pixels, paper
+        convention.
+    sky : sequence of (ra, dec)
+        Matching ICRS positions in degrees.
+    vafactor : float
+        The exposure's VAFACTOR (sets the nominal scale 39.773 mas x VAFACTOR).
+    fix_scale : bool
+        If True, hold the scale at the nominal one and fit shift and rotation only.
+    reference : (float, float)
+        Meta reference point ``(X0, Y0)`` (paper convention) whose sky position is the
+        tangent point.
+    labels : sequence of str, optional
+        Names of the groups in :attr:`PointingFit.per_group` (default "0", "1", ...).
+
+    Returns
+    -------
+    PointingFit
+    """
+    if len(meta) != len(sky) or not meta:
+        raise ValueError("meta and sky need the same, non-zero number of groups")
+    labels = [str(i) for i in range(len(meta))] if labels is None else list(labels)
+    if len(labels) != len(meta):
+        raise ValueError("labels must name each group")
+    groups = _as_flat([(m[0], m[1], s[0], s[1]) for m, s in zip(meta, sky, strict=True)])
+    X = np.concatenate([g[0] for g in groups])
+    Y = np.concatenate([g[1] for g in groups])
+    ra = np.concatenate([g[2] for g in groups])
+    dec = np.concatenate([g[3] for g in groups])
+    good = np.isfinite(X) & np.isfinite(Y) & np.isfinite(ra) & np.isfinite(dec)
+    if good.sum() < 3:
+        raise ValueError(f"need at least 3 finite positions to fit a pointing, got"
+                         f" {int(good.sum())}")
+    sizes = [g[0].size for g in groups]
+    X, Y, ra, dec = X[good], Y[good], ra[good], dec[good]
+    u, v = X - reference[0], Y - reference[1]
+    n = u.size
+    design = np.zeros((2 * n, 4))
+    design[:n, 0], design[:n, 1], design[:n, 2] = -u, v, 1.0
+    design[n:, 0], design[n:, 1], design[n:, 3] = v, u, 1.0
+    nominal = PLATE_SCALE_MAS * 1e-3 * vafactor  # arcsec per pixel
+    ra0, dec0 = mean_direction(ra, dec)
+    pointing = Pointing(ra0, dec0, 0.0, vafactor=vafactor, reference=reference)
+    passes = 0
+    while passes < _MAX_PASSES:
+        passes += 1
+        xi, eta = tangent_to_world(pointing).inverse(ra, dec)
+        target = np.concatenate([xi, eta])
+        (a, b, tx, ty), *_ = np.linalg.lstsq(design, target, rcond=None)
+        if fix_scale:
+            k = math.hypot(a, b)
+            a, b = a * nominal / k, b * nominal / k
+            # Best shift for a fixed matrix: match the centroids.
+            tx = np.mean(xi) - np.mean(-a * u + b * v)
+            ty = np.mean(eta) - np.mean(b * u + a * v)
+        k = math.hypot(a, b)
+        orientation = math.degrees(math.atan2(b, a))
+        ra0, dec0 = tangent_to_world(pointing)(tx, ty)
+        pointing = Pointing(float(ra0), float(dec0), orientation, vafactor=vafactor,
+                            scale_ratio=k / nominal, reference=reference)
+        if math.hypot(tx, ty) < _CONVERGED_ARCSEC:
+            break
+    # Residuals on the final tangent plane (tx, ty ~ 0 there).
+    xi, eta = tangent_to_world(pointing).inverse(ra, dec)
+    model = design @ np.array([a, b, 0.0, 0.0])
+    resid = np.hypot(xi - model[:n], eta - model[n:]) / k
+    full = np.full(good.size, np.nan)
+    full[good] = resid
+    per_group = {}
+    start = 0
+    for label, size in zip(labels, sizes, strict=True):
+        r = full[start:start + size]
+        r = r[np.isfinite(r)]
+        start += size
+        if r.size:
+            per_group[label] = (float(np.sqrt(np.mean(r**2))), float(r.max()), int(r.size))
+    fit = PointingFit(
+        pointing=pointing, rms_px=float(np.sqrt(np.mean(resid**2))), max_px=float(resid.max()),
+        n_points=int(n), fixed_scale=bool(fix_scale), scale_mas=k * 1e3,
+        nominal_scale_mas=nominal * 1e3, per_group=per_group, passes=passes,
+    )
+    log.info("pointing fit: %s", fit.summary())
+    return fit

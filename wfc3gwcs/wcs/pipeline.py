@@ -1,0 +1,79 @@
+"""``build_wcs``: the gwcs pipeline ``detector -> meta -> tangent -> world`` of one chip."""
+
+from __future__ import annotations
+
+from gwcs import WCS
+
+from ..conventions import CHIP_SHAPE_XY
+from ..solution import Solution, normalize_chip, normalize_filter
+from .frames import detector_frame, meta_frame, tangent_frame, world_frame
+from .pointing import Pointing
+from .transforms import (
+    check_image_geometry,
+    detector_to_meta,
+    image_bounding_box,
+    meta_to_tangent,
+    tangent_to_world,
+)
+
+__all__ = ["build_wcs"]
+
+
+def build_wcs(filter: str, chip: int, pointing: Pointing, *,
+              shape: tuple[int, int] | None = None, ltv: tuple[float, float] = (0.0, 0.0),
+              solution: Solution | None = None, name: str | None = None) -> WCS:
+    """Return the gwcs WCS of one WFC3/UVIS chip (or a subarray of it).
+
+    Parameters
+    ----------
+    filter : str
+        One of :data:`wfc3gwcs.FILTERS` (any case).
+    chip : int
+        1 (chip[1] = UVIS2, first SCI extension, CCDCHIP=2) or 2 (chip[2] = UVIS1, CCDCHIP=1).
+    pointing : Pointing
+        Tangent point, orientation and scale of the meta frame (see :func:`fit_pointing`).
+    shape : (int, int), optional
+        Image shape in numpy order ``(ny, nx)``; default the full chip ``(2051, 4096)``.
+    ltv : (float, float)
+        ``(LTV1, LTV2)``: image pixel = full-chip pixel + LTV (same in every origin
+        convention). ``(0, 0)`` for a full-chip ``_flt``/``_flc``.
+    solution : Solution, optional
+        Distortion numbers to use instead of the bundled Bellini et al. (2011) ones.
+    name : str, optional
+        Name of the WCS (default ``wfc3uvis_<filter>_chip<chip>``).
+
+    Returns
+    -------
+    gwcs.WCS
+        Frames ``detector`` (image pixels, 0-based) -> ``meta`` (paper convention) ->
+        ``tangent`` (arcsec) -> ``world`` (ICRS). ``bounding_box`` and ``pixel_shape`` are
+        the image; outside it both outputs are NaN in both directions. Every step has an
+        analytic or exact inverse, so ``world_to_pixel`` never uses
+        ``WCS.numerical_inverse``.
+
+    Examples
+    --------
+    >>> from wfc3gwcs.wcs import Pointing, build_wcs
+    >>> w = build_wcs("F606W", 1, Pointing(201.69, -47.48, 149.75))
+    >>> sky = w.pixel_to_world(2047.0, 1025.0)
+    """
+    filter = normalize_filter(filter)
+    chip = normalize_chip(chip)
+    if not isinstance(pointing, Pointing):
+        raise TypeError(f"pointing must be a Pointing, got {type(pointing).__name__}")
+    if shape is None:
+        shape = (CHIP_SHAPE_XY[1], CHIP_SHAPE_XY[0])
+    shape, ltv = check_image_geometry(shape, ltv)
+    steps = [
+        (detector_frame(), detector_to_meta(filter, chip, shape=shape, ltv=ltv,
+                                            solution=solution)),
+        (meta_frame(), meta_to_tangent(pointing)),
+        (tangent_frame(), tangent_to_world(pointing)),
+        (world_frame(), None),
+    ]
+    wcs = WCS(steps, name=name or f"wfc3uvis_{filter.lower()}_chip{chip}")
+    wcs.bounding_box = image_bounding_box(shape)
+    wcs.pixel_shape = (shape[1], shape[0])
+    wcs.meta = {"filter": filter, "chip": chip, "shape": list(shape), "ltv": list(ltv),
+                "pointing": pointing.as_dict()}
+    return wcs
