@@ -12,6 +12,7 @@ __all__ = [
     "example_model",
     "example_solution_with_tables",
     "example_table",
+    "example_wcs",
     "full_chip_grid",
 ]
 
@@ -51,3 +52,19 @@ def full_chip_grid(step: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(x, y)`` of every ``step``-th pixel centre of a full chip, astropy pixels."""
     y, x = np.mgrid[0:2051:step, 0:4096:step]
     return x.astype(float), y.astype(float)
+
+
+def example_wcs(filter: str = "F606W", chip: int = 1, *, orientation: float = 149.75,
+                ra: float = 201.6905864, dec: float = -47.4764162,
+                shape: tuple[int, int] | None = None, ltv: tuple[float, float] = (0.0, 0.0)):
+    """Return a canonical ``gwcs.WCS`` (detector -> meta -> tangent -> world) of one chip.
+
+    The default pointing is the one fitted to the bundled real header of exposure ibc301qrq
+    (F606W, omega Cen): tangent point (201.6905864, -47.4764162) deg, meta +Y at position
+    angle 149.75 deg, scale 39.773 mas/pixel. ``shape`` is ``(ny, nx)`` (default the full
+    chip) and ``ltv`` the subarray offset (image pixel = full-chip pixel + LTV); detector
+    pixels are 0-based (astropy convention).
+    """
+    from .wcs import Pointing, build_wcs
+
+    return build_wcs(filter, chip, Pointing(ra, dec, orientation), shape=shape, ltv=ltv)

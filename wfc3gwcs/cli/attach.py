@@ -1,0 +1,107 @@
+"""``wfc3gwcs attach``: write the gwcs WCS of every chip of a WFC3/UVIS image to ASDF.
+
+The input ``_flt``/``_flc`` file is opened read-only and never modified. The ASDF tree is::
+
+    wcs:          {"SCI,1": gwcs.WCS, "SCI,2": gwcs.WCS}   # detector -> meta -> tangent -> world
+    pointing_fit: the joint pointing fit (tangent point, orientation, scale, rms/max px)
+    chips:        {"SCI,1": what was read from the header (filter, CCDCHIP, LTV, ...)}
+    source:       the input file name
+
+Read it back with ``asdf.open(path)["wcs"]["SCI,1"]`` (the wfc3gwcs ASDF extension is
+registered on install).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+import asdf
+
+from .. import __version__
+from ..wcs.fits import FIT_STEP, _chip_dict, wcs_from_exposure
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "attach", help="write the gwcs WCS of each chip of an _flt/_flc image to ASDF",
+        description=("Fit one pointing of the Bellini et al. (2011) meta frame to the header's"
+                     " own WCS over both chips, and write every SCI extension's gwcs WCS"
+                     " (detector -> meta -> tangent -> world) and the fit report to an ASDF"
+                     " file. The input is never modified."),
+    )
+    p.add_argument("image", type=Path, help="WFC3/UVIS _flt.fits or _flc.fits file")
+    p.add_argument("-o", "--output", type=Path,
+                   help="output ASDF file (default: IMAGE stem + '_gwcs.asdf')")
+    p.add_argument("--fix-scale", action="store_true",
+                   help="hold the scale at 39.773 mas/pixel x VAFACTOR (default: fit it)")
+    p.add_argument("--step", type=int, default=FIT_STEP,
+                   help=f"grid step of the fit over each chip, pixels (default {FIT_STEP})")
+    p.add_argument("--filter", help="use this filter's solution instead of the header's FILTER")
+    p.add_argument("--nearest-filter", action="store_true",
+                   help="if FILTER has no solution, use the nearest filter in wavelength")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.set_defaults(func=run)
+
+
+def default_output(image: Path) -> Path:
+    """Return ``IMAGE_gwcs.asdf`` next to ``image`` (``.fits``/``.fits.gz`` stripped)."""
+    name = image.name
+    for suffix in (".fits.gz", ".fits", ".fit", ".fz"):
+        if name.lower().endswith(suffix):
+            name = name[: -len(suffix)]
+            break
+    return image.with_name(f"{name}_gwcs.asdf")
+
+
+def write_tree(tree: dict, path: Path, *, overwrite: bool = False) -> Path:
+    """Write ``tree`` to the ASDF file ``path`` atomically (temporary file, then rename)."""
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            asdf.AsdfFile(tree).write_to(stream)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    image: Path = args.image
+    if not image.is_file():
+        raise FileNotFoundError(f"no such file: {image}")
+    output = args.output or default_output(image)
+    if output.resolve() == image.resolve():
+        raise ValueError("the output must not be the input image")
+    exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
+                                 filter=args.filter, use_nearest_filter=args.nearest_filter)
+    tree = {
+        "wcs": exposure.wcs,
+        "pointing_fit": exposure.fit.as_dict(),
+        "chips": {label: _chip_dict(c) for label, c in exposure.chips.items()},
+        "source": image.name,
+        "notes": exposure.notes,
+        "wfc3gwcs_version": __version__,
+    }
+    write_tree(tree, output, overwrite=args.overwrite)
+    print(f"wfc3gwcs attach: {image.name}: {len(exposure.wcs)} chip(s)"
+          f" ({', '.join(exposure.wcs)}), one pointing for all")
+    print(f"pointing fit: {exposure.fit.summary()}")
+    for label, (rms, mx, n) in exposure.fit.per_group.items():
+        print(f"  {label}: rms {rms:.4f} px, max {mx:.4f} px over {n} points")
+    for note in exposure.notes:
+        print(f"note: {note}")
+    print(f"wrote {output}")
+    return 0
