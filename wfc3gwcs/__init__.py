@@ -7,6 +7,7 @@ everything inside the solution use the paper's (centre of pixel (1, 1) at (0.5, 
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .asdf.files import load, save
 from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
@@ -28,5 +29,7 @@ __all__ = [
     "bundled_solution",
     "distortion_model",
     "fit_table",
+    "load",
+    "save",
     "solution_model",
 ]

@@ -33,7 +33,8 @@ def find_table(model):
     """Return the single :class:`~wfc3gwcs.models.LithographicTable` in ``model``'s chain."""
     from ..models.lithographic import LithographicTable
 
-    found = [m for m in model.traverse_postorder() if isinstance(m, LithographicTable)]
+    members = model.traverse_postorder() if hasattr(model, "traverse_postorder") else [model]
+    found = [m for m in members if isinstance(m, LithographicTable)]
     if len(found) != 1:
         raise ValueError(f"solution model must hold exactly one lithographic_table,"
                          f" found {len(found)}")

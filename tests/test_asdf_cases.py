@@ -1,0 +1,212 @@
+"""Shared cases and helpers of the ASDF tests (test_asdf_*.py); holds no tests itself."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import astropy.units as u
+import numpy as np
+import yaml
+from asdf import yamlutil
+from astropy.coordinates import ICRS
+from astropy.modeling import CompoundModel, Model
+from astropy.modeling.models import (
+    Identity,
+    Pix2Sky_TAN,
+    RotateNative2Celestial,
+    Scale,
+    Shift,
+)
+from gwcs import WCS
+from gwcs import coordinate_frames as cf
+
+import wfc3gwcs
+from wfc3gwcs.conventions import PLATE_SCALE_MAS
+from wfc3gwcs.distortion import correction_model
+from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
+from wfc3gwcs.models import CorrectionInverse, LithographicGrid, LithographicTable
+from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+from wfc3gwcs.models.polynomial import normalised_polynomial
+
+
+def small_wcs(filter: str = "F606W", chip: int = 1, tables: bool = True) -> WCS:
+    """detector (astropy pixels) -> meta (paper convention) -> tangent plane -> ICRS."""
+    scale = PLATE_SCALE_MAS / 3.6e6  # degrees per meta pixel
+    tangent = ((Shift(-2048.0) & Shift(-1224.0)) | (Scale(scale) & Scale(scale))
+               | Pix2Sky_TAN() | RotateNative2Celestial(150.1, 2.2, 180.0))
+    detector = cf.Frame2D(name="detector", axes_names=("x", "y"), unit=(u.pix, u.pix))
+    meta = cf.Frame2D(name="meta", axes_names=("X", "Y"), unit=(u.pix, u.pix))
+    world = cf.CelestialFrame(reference_frame=ICRS(), name="world", unit=(u.deg, u.deg))
+    return WCS([(detector, example_model(filter, chip, tables)), (meta, tangent),
+                (world, None)])
+
+
+def bare_inverse() -> CorrectionInverse:
+    """A CorrectionInverse on its own, with non-default settings."""
+    sol = example_solution_with_tables("F814W", 2, seed=3)
+    table = LithographicTable(sol.table_x, sol.table_y, chip=2, bounds_error=False,
+                              fill_value=-99.0, name="t2")
+    return CorrectionInverse(sol.a, sol.b, table, tolerance=1e-9, max_iterations=17,
+                             bounds_error=False, fill_value=-1.5, name="bare_inverse")
+
+
+def custom_grid_table() -> LithographicTable:
+    """A table on a non-standard grid (3 x-zones, 2 y-zones), with a bounding box."""
+    grid = LithographicGrid(x_edges=np.array([0.0, 100.0, 250.5, 400.0]),
+                            x_cells=np.array([1, 3, 2]),
+                            y_edges=np.array([0.0, 60.0, 200.0]), y_cells=np.array([2, 4]))
+    rng = np.random.default_rng(7)
+    model = LithographicTable(rng.normal(size=grid.shape), rng.normal(size=grid.shape),
+                              grid=grid, name="custom")
+    model.bounding_box = ((0.0, 200.0), (0.0, 400.0))  # ((y), (x)) in astropy's order
+    return model
+
+
+def model_cases():
+    """(id, factory) of every model object of the round-trip test."""
+    cases = [
+        ("table-chip1", lambda: example_table(1)),
+        ("table-chip2-fill", lambda: LithographicTable(
+            example_table(2).table_x, example_table(2).table_y, chip=2, bounds_error=False,
+            fill_value=0.25, name="t")),
+        ("table-zero", lambda: LithographicTable(chip=1)),
+        ("table-custom-grid", custom_grid_table),
+        ("inverse-in-chain", lambda: correction_model(
+            example_solution_with_tables("F606W", 2)).inverse),
+        ("inverse-bare", bare_inverse),
+        ("chain-tables-chip1", lambda: example_model("F606W", 1, tables=True)),
+        ("chain-tables-chip2", lambda: example_model("F606W", 2, tables=True)),
+    ]
+    for f in wfc3gwcs.FILTERS:
+        for c in wfc3gwcs.CHIPS:
+            cases.append((f"model-{f}-chip{c}", lambda f=f, c=c: wfc3gwcs.distortion_model(f, c)))
+    return cases
+
+
+def solution_cases():
+    cases = []
+    for f in wfc3gwcs.FILTERS:
+        for c in wfc3gwcs.CHIPS:
+            cases.append((f"solution-{f}-chip{c}",
+                          lambda f=f, c=c: wfc3gwcs.bundled_solution(f, c)))
+    cases.append(("solution-fitted-chip1", lambda: example_solution_with_tables("F606W", 1)))
+    cases.append(("solution-imported-chip2", lambda: example_solution_with_tables(
+        "F850LP", 2, seed=5).replace(table_origin="imported",
+                                     provenance={"source": "test", "n": 3})))
+    return cases
+
+
+def wcs_cases():
+    cases = [("wcs-F606W-chip1", lambda: small_wcs("F606W", 1)),
+             ("wcs-F336W-chip2", lambda: small_wcs("F336W", 2, tables=False))]
+    return cases
+
+
+# --- sample points -------------------------------------------------------------------
+
+
+def _grid(xr, yr, nx=47, ny=29, extra_x=(), extra_y=()):
+    xs = np.unique(np.concatenate([np.linspace(*xr, nx), np.asarray(extra_x, float)]))
+    ys = np.unique(np.concatenate([np.linspace(*yr, ny), np.asarray(extra_y, float)]))
+    return np.meshgrid(xs, ys)
+
+
+def sample_inputs(model: Model, lines: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """A grid of inputs valid for ``model``, in its own pixel convention.
+
+    Chains with a bounding box: over the box (astropy pixels), plus the lithographic
+    lines (paper x = 2048.5 +/- 675 k, y = 911 or 1140). A table: over its grid's domain
+    (paper convention), plus every node and zone edge. A CorrectionInverse: the forward
+    correction of a raw grid (paper convention), i.e. corrected positions whose preimage
+    is on the chip. ``lines=False`` gives the regular grid only.
+    """
+    x_lines, y_lines = np.array(X_LINES), np.array(list(Y_LINE.values()))
+    if isinstance(model, LithographicTable):
+        domain = model.grid.domain
+        extra = ([*model.grid.x_nodes, *model.grid.x_edges],
+                 [*model.grid.y_nodes, *model.grid.y_edges])
+    elif isinstance(model, CorrectionInverse):
+        domain = ((2.0, 4094.0), (2.0, 2049.0))
+        extra = (x_lines[1:-1], y_lines)
+    else:
+        domain = tuple(tuple(i) for i in model.bounding_box.bounding_box(order="F"))
+        (x0, x1), _ = domain
+        x_lines = x_lines - 0.5
+        extra = (x_lines[(x_lines >= x0) & (x_lines <= x1)], y_lines - 0.5)
+    if not lines:
+        extra = ((), ())
+    x, y = _grid(*domain, extra_x=extra[0], extra_y=extra[1])
+    if isinstance(model, CorrectionInverse):
+        forward = Identity(2) + normalised_polynomial(model.a, model.b) + model.table
+        return forward(x, y)
+    return x, y
+
+
+def has_inverse(model: Model) -> bool:
+    try:
+        model.inverse  # noqa: B018
+    except NotImplementedError:
+        return False
+    return True
+
+
+def user_bbox(model: Model):
+    bbox = model._user_bounding_box
+    return None if bbox is None else model.bounding_box.bounding_box(order="F")
+
+
+def assert_bit_identical(expected, actual, what: str) -> None:
+    expected = expected if isinstance(expected, tuple) else (expected,)
+    actual = actual if isinstance(actual, tuple) else (actual,)
+    assert len(expected) == len(actual), what
+    for k, (e, a) in enumerate(zip(expected, actual, strict=True)):
+        e, a = np.asarray(e), np.asarray(a)
+        assert a.dtype == np.float64 == e.dtype, (what, k, a.dtype)
+        assert e.shape == a.shape, (what, k)
+        assert np.array_equal(e, a, equal_nan=True), (
+            f"{what} output {k}: max |diff| {np.nanmax(np.abs(e - a))}")
+
+
+def leaves(model: Model) -> list[Model]:
+    if not isinstance(model, CompoundModel):
+        return [model]
+    return [m for m in model.traverse_postorder() if not isinstance(m, CompoundModel)]
+
+
+def assert_same_model(expected: Model, actual: Model, where: str = "model") -> None:
+    """Same class, structure, names, bounding box, and bit-identical forward and inverse."""
+    assert type(actual) is type(expected), where
+    assert (actual.name, actual.inputs, actual.outputs) == (
+        expected.name, expected.inputs, expected.outputs), where
+    assert [(type(m), m.name) for m in leaves(actual)] == [
+        (type(m), m.name) for m in leaves(expected)], where
+    assert user_bbox(actual) == user_bbox(expected), where
+    if isinstance(expected, LithographicTable):
+        assert actual.grid == expected.grid
+        assert (actual.bounds_error, repr(actual.fill_value)) == (
+            expected.bounds_error, repr(expected.fill_value))
+    if isinstance(expected, CorrectionInverse):
+        assert (actual.tolerance, actual.max_iterations, actual.bounds_error) == (
+            expected.tolerance, expected.max_iterations, expected.bounds_error)
+        assert repr(actual.fill_value) == repr(expected.fill_value)
+    x, y = sample_inputs(expected)
+    out_e, out_a = expected(x, y), actual(x, y)
+    assert_bit_identical(out_e, out_a, f"{where} forward")
+    assert has_inverse(actual) == has_inverse(expected), where
+    if has_inverse(expected):
+        # Inverse on the images of the regular grid (points exactly on a lithographic
+        # line are left out: there the forward map jumps and the inverse may refuse).
+        images = expected(*sample_inputs(expected, lines=False))
+        assert_bit_identical(expected.inverse(*images), actual.inverse(*images),
+                             f"{where} inverse")
+
+
+# --- writing invalid files (for the rejection tests) ---------------------------------
+
+
+def write_raw(path: Path, tagged_tree) -> Path:
+    """Write a tagged tree as an ASDF file without any validation (inline arrays only)."""
+    text = yaml.dump(tagged_tree, Dumper=yamlutil.AsdfDumper, explicit_start=True,
+                     explicit_end=True, version=(1, 1))
+    path.write_text("#ASDF 1.0.0\n#ASDF_STANDARD 1.6.0\n" + text)
+    return path
