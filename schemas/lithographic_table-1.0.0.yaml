@@ -19,25 +19,30 @@ description: |
   have shape `[sum(y_cells), sum(x_cells)]` (rows in y, columns in x) and hold finite
   values.
 
+  The bundled grids (Sect. 3) have x_edges [0.0, 23.5, 698.5, 1373.5, 2048.5, 2723.5,
+  3398.5, 4073.5, 4096.0], x_cells [1, 6, 6, 6, 6, 6, 6, 1], y_edges [0.0, 911.0, 2051.0]
+  with y_cells [8, 10] (chip 1) or [0.0, 1140.0, 2051.0] with [10, 8] (chip 2): tables of
+  shape [18, 38].
+
 examples:
   -
-    - The bundled chip[1] grid with zero tables (arrays abbreviated)
+    - A small custom grid (2 x-zones, 1 y-zone; table shape [2, 3])
     - asdf-standard-1.6.0
     - |
         !<asdf://wfc3gwcs.org/wfc3gwcs/tags/lithographic_table-1.0.0>
           grid:
-            x_edges: [0.0, 23.5, 698.5, 1373.5, 2048.5, 2723.5, 3398.5, 4073.5, 4096.0]
-            x_cells: [1, 6, 6, 6, 6, 6, 6, 1]
-            y_edges: [0.0, 911.0, 2051.0]
-            y_cells: [8, 10]
+            x_edges: [0.0, 100.0, 250.0]
+            x_cells: [1, 2]
+            y_edges: [0.0, 50.0]
+            y_cells: [2]
           table_x: !core/ndarray-1.1.0
-            data: [[0.0]]
+            data: [[0.0, 0.01, -0.02], [0.03, 0.0, 0.01]]
             datatype: float64
-            shape: [1, 1]
+            shape: [2, 3]
           table_y: !core/ndarray-1.1.0
-            data: [[0.0]]
+            data: [[0.0, 0.0, 0.0], [0.0, -0.01, 0.0]]
             datatype: float64
-            shape: [1, 1]
+            shape: [2, 3]
           bounds_error: true
           fill_value: .nan
           inputs: [x, y]

@@ -1,0 +1,147 @@
+"""The extension, its manifest and schemas: registration, coverage, metaschema validity."""
+
+from __future__ import annotations
+
+import inspect
+from importlib.metadata import entry_points
+
+import asdf
+import asdf.schema
+import pytest
+import yaml
+from astropy.modeling import Model
+from test_asdf_cases import leaves, model_cases, solution_cases, wcs_cases
+
+import wfc3gwcs.models
+from wfc3gwcs.asdf import extension as ext
+
+SCHEMA_NAMES = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
+MANIFEST_SCHEMA = "asdf://asdf-format.org/core/schemas/extension_manifest-1.0.0"
+
+
+def public_model_classes() -> list[type]:
+    """Every public astropy Model subclass exported from wfc3gwcs.models (introspection)."""
+    found = []
+    for name in getattr(wfc3gwcs.models, "__all__", dir(wfc3gwcs.models)):
+        obj = getattr(wfc3gwcs.models, name)
+        if not name.startswith("_") and inspect.isclass(obj) and issubclass(obj, Model):
+            found.append(obj)
+    return found
+
+
+def our_extension():
+    matches = [e for e in asdf.get_config().extensions if e.extension_uri == ext.EXTENSION_URI]
+    assert len(matches) == 1
+    return matches[0]
+
+
+def test_entry_points_are_registered():
+    groups = {g: {e.name: e.value for e in entry_points(group=g)}
+              for g in ("asdf.extensions", "asdf.resource_mappings")}
+    assert groups["asdf.extensions"]["wfc3gwcs"] == "wfc3gwcs.asdf.extension:get_extensions"
+    assert (groups["asdf.resource_mappings"]["wfc3gwcs"]
+            == "wfc3gwcs.asdf.extension:get_resource_mappings")
+    assert our_extension().package_name == "wfc3gwcs"
+
+
+def test_public_model_classes_are_discovered():
+    classes = public_model_classes()
+    names = {c.__name__ for c in classes}
+    assert {"LithographicTable", "CorrectionInverse"} <= names
+
+
+@pytest.mark.parametrize("cls", public_model_classes(), ids=lambda c: c.__name__)
+def test_every_public_model_class_is_handled_and_round_tripped(cls):
+    manager = asdf.AsdfFile().extension_manager
+    assert manager.handles_type(cls), f"{cls.__name__} has no converter"
+    converter = manager.get_converter_for_type(cls)
+    assert converter.extension.extension_uri == ext.EXTENSION_URI
+    tag = converter.select_tag(None, None) if hasattr(converter, "select_tag") else None
+    tags = [t.tag_uri for t in our_extension().tags]
+    assert tag in tags and tag.startswith(ext.TAG_URI_PREFIX)
+    # ... and the round-trip test has at least one case holding an instance of it.
+    objects = [f() for _, f in model_cases() + wcs_cases()]
+    models = [o.forward_transform if hasattr(o, "forward_transform") else o for o in objects]
+    inverses = []
+    for m in models:
+        for leaf in leaves(m):
+            if getattr(leaf, "_user_inverse", None) is not None:
+                inverses.append(leaf._user_inverse)
+        for sub in (m.traverse_postorder() if hasattr(m, "traverse_postorder") else []):
+            if getattr(sub, "_user_inverse", None) is not None:
+                inverses.append(sub._user_inverse)
+    held = {type(leaf) for m in models + inverses for leaf in leaves(m)}
+    assert cls in held
+
+
+def test_solution_type_is_handled():
+    manager = asdf.AsdfFile().extension_manager
+    assert manager.handles_type(wfc3gwcs.Solution)
+    assert isinstance(solution_cases()[0][1](), wfc3gwcs.Solution)
+
+
+def test_standard_pieces_keep_standard_tags(tmp_path):
+    """Only the custom nodes carry wfc3gwcs tags; everything else is a standard tag."""
+    path = wfc3gwcs.save(wfc3gwcs.bundled_solution("F606W", 2), tmp_path / "s.asdf")
+    text = path.read_bytes().split(b"\n...\n")[0].decode()
+    ours = sorted({line.split("!<")[1].split(">")[0] for line in text.splitlines()
+                   if "!<asdf://wfc3gwcs.org" in line})
+    assert ours == sorted(ext.TAG_URI_PREFIX + n for n in SCHEMA_NAMES)
+    for standard in ("transform/polynomial-", "transform/affine-", "transform/shift-",
+                     "transform/scale-", "transform/remap_axes-", "transform/compose-",
+                     "transform/identity-", "transform/add-", "transform/concatenate-"):
+        assert f"!transform/{standard.split('/')[1]}" in text, standard
+
+
+@pytest.mark.parametrize("name", SCHEMA_NAMES)
+def test_schema_is_valid_against_the_metaschema(name):
+    uri = ext.SCHEMA_URI_PREFIX + name
+    content = asdf.get_config().resource_manager[uri]
+    schema = yaml.safe_load(content)
+    assert schema["id"] == uri
+    assert schema["$schema"] == "http://stsci.edu/schemas/yaml-schema/draft-01"
+    asdf.schema.check_schema(schema)  # raises on an invalid schema
+    # the file in schemas/ is the one that is served
+    assert (ext.schemas_root() / f"{name}.yaml").read_bytes() == content
+    # and asdf can load it with every $ref resolved (the transform-1.x base included)
+    loaded = asdf.schema.load_schema(uri, resolve_references=True)
+    assert "allOf" in loaded
+
+
+def test_schema_check_rejects_a_broken_schema():
+    """The metaschema check above can fail: a schema with a bad keyword value is refused."""
+    schema = yaml.safe_load(asdf.get_config().resource_manager[
+        ext.SCHEMA_URI_PREFIX + "lithographic_table-1.0.0"])
+    schema["definitions"]["cells"]["minItems"] = "one"
+    with pytest.raises(asdf.exceptions.ValidationError):
+        asdf.schema.check_schema(schema)
+
+
+def test_manifest_is_valid_and_lists_every_schema():
+    content = asdf.get_config().resource_manager[ext.MANIFEST_URI]
+    manifest = yaml.safe_load(content)
+    asdf.schema.validate(manifest, schema=asdf.schema.load_schema(MANIFEST_SCHEMA))
+    assert manifest["id"] == ext.MANIFEST_URI
+    assert manifest["extension_uri"] == ext.EXTENSION_URI
+    tags = {t["tag_uri"]: t["schema_uri"] for t in manifest["tags"]}
+    assert tags == {ext.TAG_URI_PREFIX + n: ext.SCHEMA_URI_PREFIX + n for n in SCHEMA_NAMES}
+    bad = dict(manifest, tags=[{"schema_uri": "x"}])  # tag_uri is required
+    with pytest.raises(asdf.exceptions.ValidationError):
+        asdf.schema.validate(bad, schema=asdf.schema.load_schema(MANIFEST_SCHEMA))
+
+
+def test_schema_example_validates_and_loads(tmp_path):
+    """The example in the lithographic_table schema is valid and reads as a model."""
+    uri = ext.SCHEMA_URI_PREFIX + "lithographic_table-1.0.0"
+    schema = yaml.safe_load(asdf.get_config().resource_manager[uri])
+    example = schema["examples"][0][2]
+    body = "model: " + example.strip().replace("\n", "\n  ")
+    path = tmp_path / "example.asdf"
+    path.write_text("#ASDF 1.0.0\n#ASDF_STANDARD 1.6.0\n%YAML 1.1\n%TAG ! tag:stsci.edu:asdf/\n"
+                    "--- !core/asdf-1.1.0\n" + body + "\n...\n")
+    model = wfc3gwcs.load(path)
+    assert isinstance(model, wfc3gwcs.LithographicTable)
+    assert model.grid.shape == (2, 3)
+    assert model.table_x[1, 0] == 0.03
+    dx, dy = model(50.0, 12.5)  # first x-zone (one cell): linear in y between rows 0, 1
+    assert dx == 0.0 + (12.5 - 0.0) / 50.0 * 0.03 and dy == 0.0
