@@ -96,3 +96,18 @@ def test_far_off_chip_raises_or_fills_without_hanging():
                              np.array([-1e7, 1200.0, 5.0, 1000.0]))
     assert np.isnan(xi[[0, 2, 3]]).all() and np.isnan(yi[[0, 2, 3]]).all()
     assert np.isfinite(xi[1]) and np.isfinite(yi[1])
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_pixel_centres_on_lines_round_trip_exactly(chip):
+    # The lines run through pixel centres (paper x = 2048.5 is astropy x = 2048): with a
+    # table that jumps there, the inverse must return the pixel, not its twin across the line.
+    model = TABLED[chip]
+    y = np.arange(0.0, 2051.0, 7.0)
+    x = np.repeat(X_LINES, y.size)
+    yy = np.tile(y, X_LINES.size)
+    xh = np.arange(0.0, 4096.0, 11.0)
+    x = np.concatenate([x, xh])
+    yy = np.concatenate([yy, np.full(xh.size, Y_LINES[chip])])
+    xi, yi = model.inverse(*model(x, yy))
+    assert np.abs(xi - x).max() < 1e-6 and np.abs(yi - yy).max() < 1e-6

@@ -10,29 +10,43 @@ from astropy.modeling import Model
 from ..conventions import POLY_CENTRE, POLY_NORM
 from .lithographic import LithographicTable
 
-__all__ = ["EDGE_SLACK", "CorrectionInverse"]
+__all__ = ["CHUNK", "EDGE_SLACK", "CorrectionInverse"]
+
+#: Points solved per block (keeps the temporaries in cache).
+CHUNK: int = 1 << 16
+
+#: Solutions this far (pixels) outside the zone they were solved in count as inside it.
+ZONE_SLACK: float = 1e-9
 
 #: Preimages this far (pixels) outside the chip's edge are taken as on the edge.
 EDGE_SLACK: float = 1e-7
 
-# Powers (i, j) of x~^i y~^j for the Table A terms w = 1..9.
-_POWERS = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
+def _poly_and_gradient(c: np.ndarray, u: np.ndarray, v: np.ndarray, uu, uv, vv):
+    """Value and gradient w.r.t. (u, v) of the Table A cubic with coefficients ``c``.
 
-
-def _poly_and_gradient(coeffs: np.ndarray, u: np.ndarray, v: np.ndarray):
-    """Value and gradient w.r.t. (u, v) of sum c_w u^i v^j."""
-    value = np.zeros_like(u)
-    du = np.zeros_like(u)
-    dv = np.zeros_like(u)
-    for c, (i, j) in zip(coeffs, _POWERS, strict=True):
-        if c == 0.0:
-            continue
-        value += c * u**i * v**j
-        if i:
-            du += c * i * u ** (i - 1) * v**j
-        if j:
-            dv += c * j * u**i * v ** (j - 1)
+    Terms c_1 u + c_2 v + c_3 u^2 + c_4 uv + c_5 v^2 + c_6 u^3 + c_7 u^2 v + c_8 u v^2 + c_9 v^3,
+    with the shared monomials ``uu, uv, vv`` precomputed.
+    """
+    c1, c2, c3, c4, c5, c6, c7, c8, c9 = c
+    value = u * (c1 + c3 * u + c6 * uu + c4 * v + c7 * uv) + v * (c2 + c5 * v + c9 * vv
+                                                                  + c8 * uv)
+    du = c1 + 2.0 * c3 * u + c4 * v + 3.0 * c6 * uu + 2.0 * c7 * uv + c8 * vv
+    dv = c2 + c4 * u + 2.0 * c5 * v + c7 * uu + 2.0 * c8 * uv + 3.0 * c9 * vv
     return value, du, dv
+
+
+def _snap_into_zone(v: np.ndarray, edges: np.ndarray, zone: np.ndarray):
+    """Return ``v`` moved into ``zone`` if within ZONE_SLACK px of it, and a mask of those.
+
+    A solution on a line comes out a rounding error to either side; snapping it onto the
+    zone's own side keeps forward(inverse(X)) in the zone it was solved in.
+    """
+    lo, hi = edges[zone], edges[zone + 1]
+    last = zone == edges.size - 2
+    top = np.where(last, hi, np.nextafter(hi, -np.inf))
+    with np.errstate(invalid="ignore"):
+        inside = (v >= lo - ZONE_SLACK) & (v <= top + ZONE_SLACK)
+    return np.where(inside, np.clip(v, lo, top), v), inside
 
 
 class CorrectionInverse(Model):
@@ -44,10 +58,11 @@ class CorrectionInverse(Model):
     ``max_iterations`` steps, to ``tolerance`` pixels.
 
     Where the table jumps at a lithographic line, the forward map is discontinuous.
-    In an *overlap* (two preimages) the one in the zone of the seed is returned; in a
-    *gap* (no preimage) the midpoint of the two one-sided solutions is returned, which
-    lies within the jump's size of the line. Elsewhere the result is exact to
-    ``tolerance``.
+    In an *overlap* (two preimages) the one right of the line (for x lines) or above it
+    (for the y line) is returned, as the forward map assigns a point on a line to that
+    side, so pixels centred on a line round-trip exactly; in a *gap* (no preimage) the
+    mean of the one-sided solutions is returned, which lies within the jump's size of the
+    line. Elsewhere the result is exact to ``tolerance``.
 
     Parameters
     ----------
@@ -92,72 +107,118 @@ class CorrectionInverse(Model):
     def _residual(self, x, y, xc, yc, zx, zy):
         (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
         u, v = (x - cx) / nx, (y - cy) / ny
-        px, pxu, pxv = _poly_and_gradient(self.a, u, v)
-        py, pyu, pyv = _poly_and_gradient(self.b, u, v)
-        grid = self.table.grid
-        lx, ly, lxx, lxy, lyx, lyy = grid.interpolate(
-            self.table.table_x, self.table.table_y, x, y, zx, zy, jacobian=True)
-        fx = x + px + lx - xc
-        fy = y + py + ly - yc
-        j11 = 1.0 + pxu / nx + lxx
-        j12 = pxv / ny + lxy
-        j21 = pyu / nx + lyx
-        j22 = 1.0 + pyv / ny + lyy
+        uu, uv, vv = u * u, u * v, v * v
+        px, pxu, pxv = _poly_and_gradient(self.a, u, v, uu, uv, vv)
+        py, pyu, pyv = _poly_and_gradient(self.b, u, v, uu, uv, vv)
+        fx = x + px - xc
+        fy = y + py - yc
+        j11 = 1.0 + pxu / nx
+        j12 = pxv / ny
+        j21 = pyu / nx
+        j22 = 1.0 + pyv / ny
+        if zx is not None:
+            lx, ly, lxx, lxy, lyx, lyy = self.table.grid.interpolate(
+                self.table.table_x, self.table.table_y, x, y, zx, zy, jacobian=True)
+            fx, fy = fx + lx, fy + ly
+            j11, j12, j21, j22 = j11 + lxx, j12 + lxy, j21 + lyx, j22 + lyy
         return fx, fy, j11, j12, j21, j22
 
-    def _newton(self, x, y, xc, yc, zx, zy):
+    def _newton(self, x, y, xc, yc, zx=None, zy=None):
+        """Newton from (x, y); the table is used in zones (zx, zy) unless they are None."""
+        x, y = x.copy(), y.copy()
         converged = np.zeros(x.shape, dtype=bool)
+        active = np.flatnonzero(np.isfinite(x) & np.isfinite(y))
         for _ in range(self.max_iterations):
-            fx, fy, j11, j12, j21, j22 = self._residual(x, y, xc, yc, zx, zy)
-            det = j11 * j22 - j12 * j21
+            if active.size == 0:
+                break
+            xa, ya = x[active], y[active]
+            zones = (None, None) if zx is None else (zx[active], zy[active])
+            fx, fy, j11, j12, j21, j22 = self._residual(xa, ya, xc[active], yc[active], *zones)
             with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                det = j11 * j22 - j12 * j21
                 sx = (j22 * fx - j12 * fy) / det
                 sy = (j11 * fy - j21 * fx) / det
-                x = x - sx
-                y = y - sy
-                converged = (np.abs(sx) < self.tolerance) & (np.abs(sy) < self.tolerance)
-            if converged.all():
-                break
+                x[active], y[active] = xa - sx, ya - sy
+                done = (np.abs(sx) < self.tolerance) & (np.abs(sy) < self.tolerance)
+            converged[active[done]] = True
+            keep = ~done & np.isfinite(sx) & np.isfinite(sy)
+            active = active[keep]
         return x, y, converged
 
+    def _solve_with_table(self, x0, y0, xc, yc, ok0):
+        """Re-solve the polynomial-only preimages (x0, y0) with the look-up table.
+
+        The table moves a preimage by at most ``reach``; each point is solved in every zone
+        within ``reach`` of it and the solution lying in its own zone is kept, preferring the
+        zone right of a line, then above it (the forward map's rule for points on a line).
+        Where no solution lies in its own zone (a gap), the mean of the candidates is kept.
+        """
+        grid = self.table.grid
+        reach = 1.5 * max(np.abs(self.table.table_x).max(), np.abs(self.table.table_y).max())
+        reach += 1e-9
+        with np.errstate(invalid="ignore"):
+            zx_lo, zx_hi = grid.zone("x", x0 - reach), grid.zone("x", x0 + reach)
+            zy_lo, zy_hi = grid.zone("y", y0 - reach), grid.zone("y", y0 + reach)
+        x_out, y_out = np.full_like(x0, np.nan), np.full_like(y0, np.nan)
+        ok = np.zeros(x0.shape, dtype=bool)
+        sum_x, sum_y = np.zeros_like(x0), np.zeros_like(y0)
+        count = np.zeros(x0.shape, dtype=int)
+        dx, dy = zx_lo != zx_hi, zy_lo != zy_hi
+        combos = ((zx_hi, zy_hi, None), (zx_hi, zy_lo, dy), (zx_lo, zy_hi, dx),
+                  (zx_lo, zy_lo, dx & dy))
+        for zx, zy, distinct in combos:
+            sel = ok0 if distinct is None else ok0 & distinct
+            idx = np.flatnonzero(sel)
+            if idx.size == 0:
+                continue
+            xs, ys, conv = self._newton(x0[idx], y0[idx], xc[idx], yc[idx], zx[idx], zy[idx])
+            xs, in_x = _snap_into_zone(xs, grid.x_edges, zx[idx])
+            ys, in_y = _snap_into_zone(ys, grid.y_edges, zy[idx])
+            inside = conv & in_x & in_y
+            take = inside & ~ok[idx]
+            x_out[idx[take]], y_out[idx[take]] = xs[take], ys[take]
+            ok[idx[take]] = True
+            sum_x[idx[conv]] += xs[conv]
+            sum_y[idx[conv]] += ys[conv]
+            count[idx[conv]] += 1
+        gap = ok0 & ~ok & (count > 0)
+        x_out[gap], y_out[gap] = sum_x[gap] / count[gap], sum_y[gap] / count[gap]
+        return x_out, y_out, ok | gap
+
     def solve(self, xc, yc):
-        """Return ``(x, y, ok)``: raw positions and a mask of points solved on the chip."""
+        """Return ``(x, y, ok)``: raw positions and a mask of points solved on the chip.
+
+        Inputs are flattened; positions in the paper's convention.
+        """
         xc, yc = np.broadcast_arrays(np.asarray(xc, dtype=float), np.asarray(yc, dtype=float))
         xc, yc = xc.ravel(), yc.ravel()
+        x, y = np.empty_like(xc), np.empty_like(yc)
+        ok = np.empty(xc.shape, dtype=bool)
+        for start in range(0, xc.size, CHUNK):
+            part = slice(start, start + CHUNK)
+            x[part], y[part], ok[part] = self._solve_chunk(xc[part], yc[part])
+        return x, y, ok
+
+    def _solve_chunk(self, xc, yc):
         finite = np.isfinite(xc) & np.isfinite(yc)
-        xc0, yc0 = np.where(finite, xc, POLY_CENTRE[0]), np.where(finite, yc, POLY_CENTRE[1])
-        grid = self.table.grid
+        xc, yc = np.where(finite, xc, POLY_CENTRE[0]), np.where(finite, yc, POLY_CENTRE[1])
         (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-        # Seed: one fixed-point step on the polynomial.
-        u, v = (xc0 - cx) / nx, (yc0 - cy) / ny
-        x = xc0 - _poly_and_gradient(self.a, u, v)[0]
-        y = yc0 - _poly_and_gradient(self.b, u, v)[0]
-        zx, zy = grid.zone("x", x), grid.zone("y", y)
-        x1, y1, ok1 = self._newton(x, y, xc0, yc0, zx, zy)
-        with np.errstate(invalid="ignore"):
-            zx1, zy1 = grid.zone("x", x1), grid.zone("y", y1)
-        moved = ok1 & ((zx1 != zx) | (zy1 != zy))
-        x_out, y_out, ok = x1, y1, ok1
-        if self.table.is_zero:
-            moved[:] = False
-        if moved.any():
-            x2, y2, ok2 = self._newton(x1[moved], y1[moved], xc0[moved], yc0[moved],
-                                       zx1[moved], zy1[moved])
-            consistent = (grid.zone("x", x2) == zx1[moved]) & (grid.zone("y", y2) == zy1[moved])
-            xm = np.where(consistent, x2, 0.5 * (x1[moved] + x2))
-            ym = np.where(consistent, y2, 0.5 * (y1[moved] + y2))
-            x_out, y_out = x1.copy(), y1.copy()
-            x_out[moved], y_out[moved] = xm, ym
-            ok = ok1.copy()
-            ok[moved] = ok2
+        # Seed: one fixed-point step; then Newton on the (smooth) polynomial alone.
+        u, v = (xc - cx) / nx, (yc - cy) / ny
+        uu, uv, vv = u * u, u * v, v * v
+        x = xc - _poly_and_gradient(self.a, u, v, uu, uv, vv)[0]
+        y = yc - _poly_and_gradient(self.b, u, v, uu, uv, vv)[0]
+        x, y, ok = self._newton(x, y, xc, yc)
+        if not self.table.is_zero:
+            x, y, ok = self._solve_with_table(x, y, xc, yc, ok)
         # A preimage on the chip's edge may come out a rounding error outside it: accept
         # and clip points within EDGE_SLACK px, so the forward map takes them back.
-        (x0, x1), (y0, y1) = grid.domain
+        (x0, x1), (y0, y1) = self.table.grid.domain
         with np.errstate(invalid="ignore"):
-            on_chip = ((x_out >= x0 - EDGE_SLACK) & (x_out <= x1 + EDGE_SLACK)
-                       & (y_out >= y0 - EDGE_SLACK) & (y_out <= y1 + EDGE_SLACK))
-        x_out, y_out = np.clip(x_out, x0, x1), np.clip(y_out, y0, y1)
-        return x_out, y_out, finite & ok & on_chip
+            on_chip = ((x >= x0 - EDGE_SLACK) & (x <= x1 + EDGE_SLACK)
+                       & (y >= y0 - EDGE_SLACK) & (y <= y1 + EDGE_SLACK))
+        x, y = np.clip(x, x0, x1), np.clip(y, y0, y1)
+        return x, y, finite & ok & on_chip
 
     def evaluate(self, xc, yc):
         shape = np.broadcast_shapes(np.shape(xc), np.shape(yc))
