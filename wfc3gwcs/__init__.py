@@ -11,6 +11,7 @@ from .asdf.files import load, save
 from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
+from .wcs import Pointing, PointingFit, build_wcs, fit_pointing, wcs_from_exposure, wcs_from_fits
 
 try:
     __version__ = version("wfc3gwcs")
@@ -24,12 +25,18 @@ __all__ = [
     "LinearTerms",
     "LithographicGrid",
     "LithographicTable",
+    "Pointing",
+    "PointingFit",
     "Solution",
     "__version__",
+    "build_wcs",
     "bundled_solution",
     "distortion_model",
+    "fit_pointing",
     "fit_table",
     "load",
     "save",
     "solution_model",
+    "wcs_from_exposure",
+    "wcs_from_fits",
 ]
