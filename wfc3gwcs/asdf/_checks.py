@@ -23,7 +23,7 @@ def check_increasing(values: Any, what: str) -> np.ndarray:
         i = int(np.argmax(step <= 0))
         raise ValueError(
             f"{what} must be strictly increasing (monotonic boundaries), but value {i + 1}"
-            f" ({arr[i + 1]!r}) <= value {i} ({arr[i]!r}): {arr.tolist()}"
+            f" ({float(arr[i + 1])!r}) <= value {i} ({float(arr[i])!r}): {arr.tolist()}"
         )
     return arr
 
@@ -42,5 +42,5 @@ def check_finite_array(values: Any, what: str, shape: tuple[int, ...] | None = N
     if bad.any():
         where = tuple(int(i) for i in np.argwhere(bad)[0])
         raise ValueError(f"{what} holds {int(bad.sum())} non-finite value(s) (NaN or inf),"
-                         f" first at index {list(where)}: {arr[where]!r}")
+                         f" first at index {list(where)}: {float(arr[where])!r}")
     return arr

@@ -172,6 +172,10 @@ def load(path: str | os.PathLike[str]) -> Any:
                 tree = dict(af.tree)
         except ValidationError as exc:
             where = "/".join(str(p) for p in exc.absolute_path) or "(root)"
+            tag = getattr(exc.instance, "_tag", None)
+            if isinstance(tag, str) and tag not in _supported_tags() and (
+                    tag.startswith(TAG_URI_PREFIX)):
+                raise FileFormatError(f"{path}: {_explain_tag(tag)} (at {where})") from exc
             raise FileFormatError(f"{path}: schema validation failed at {where}:"
                                   f" {exc.message}") from exc
         except (ValueError, TypeError, KeyError) as exc:
