@@ -59,4 +59,8 @@ def run(args: argparse.Namespace) -> int:
     print("centre = meta (X, Y) of the chip's central pixel; max shift = largest distortion"
           " correction (polynomial + table)\nin the chip's own frame (px); round trip = max"
           " |inverse(forward(p)) - p| (px)")
+    from ..wcs.summary import exposure_demo_lines
+
+    for line in exposure_demo_lines():
+        print(line)
     return 0
