@@ -22,6 +22,7 @@ from test_asdf_cases import (
 
 import wfc3gwcs
 from wfc3gwcs.distortion import solution_model
+from wfc3gwcs.examples import example_model, example_solution_with_tables
 from wfc3gwcs.models import CorrectionInverse, LithographicTable
 from wfc3gwcs.solution import Solution
 
@@ -82,7 +83,7 @@ def test_cases_cover_every_bundled_solution_and_model_class():
 
 def test_chain_inverse_shares_the_table_after_reading(tmp_path):
     """The inverse's table is written as a YAML alias and read back as the same object."""
-    model = wfc3gwcs.examples.example_model("F606W", 2, tables=True)
+    model = example_model("F606W", 2, tables=True)
     loaded = assert_roundtrip(model, tmp_path)
     tables = [m for m in loaded.traverse_postorder() if isinstance(m, LithographicTable)]
     correction = next(m for m in loaded.traverse_postorder() if m.name == "correction")
@@ -95,7 +96,7 @@ def test_chain_inverse_shares_the_table_after_reading(tmp_path):
 
 def test_roundtrip_of_a_loaded_object_is_stable(tmp_path):
     """Saving what was loaded gives a file that loads to the same values again."""
-    first = assert_roundtrip(wfc3gwcs.examples.example_solution_with_tables("F438W", 2),
+    first = assert_roundtrip(example_solution_with_tables("F438W", 2),
                              tmp_path)
     (tmp_path / "roundtrip.asdf").unlink()
     second = assert_roundtrip(first, tmp_path)
