@@ -11,6 +11,7 @@ import asdf
 import numpy as np
 from astropy.io import fits
 
+import wfc3gwcs
 from wfc3gwcs.wcs import wcs_from_exposure
 
 DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
@@ -43,6 +44,9 @@ def test_attach_writes_both_chips_and_the_fit(tmp_path):
                                        rtol=0, atol=1e-12)
             xi, yi = w.world_to_pixel(w.pixel_to_world(x, y))
             assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+    loaded = wfc3gwcs.load(out)  # the package's validating loader: {label: WCS}
+    np.testing.assert_allclose(np.array(loaded["SCI,2"](x, y)),
+                               np.array(expected.wcs["SCI,2"](x, y)), rtol=0, atol=1e-12)
 
 
 def test_attach_default_output_name_and_no_clobber(tmp_path):
