@@ -114,3 +114,15 @@ def test_fits_header_of_the_export_is_valid_fits():
     header, _ = to_fits_sip(example_wcs())
     hdu = fits.PrimaryHDU(header=header)
     hdu.verify("exception")
+
+
+def test_sip_export_of_a_wcs_read_back_from_asdf(tmp_path):
+    """No Python-side metadata needed: the scale is read from the transforms."""
+    import wfc3gwcs
+
+    w = example_wcs(chip=1)
+    path = wfc3gwcs.save(w, tmp_path / "w.asdf")
+    loaded = wfc3gwcs.load(path)
+    assert not hasattr(loaded, "wfc3gwcs_meta")
+    header, max_px = to_fits_sip(loaded)
+    assert max_px < 1e-5 and header["SIPDNERR"] == max_px

@@ -52,9 +52,9 @@ def test_header_is_read_into_the_paper_chips():
 
 def test_one_pointing_for_both_chips(exposure):
     assert set(exposure.wcs) == {"SCI,1", "SCI,2"}
-    m1, m2 = (exposure.wcs[k].meta["pointing"] for k in ("SCI,1", "SCI,2"))
+    m1, m2 = (exposure.wcs[k].wfc3gwcs_meta["pointing"] for k in ("SCI,1", "SCI,2"))
     assert m1 == m2 == exposure.fit.pointing.as_dict()
-    assert exposure.wcs["SCI,2"].meta["pointing_fit"]["rms_px"] == exposure.fit.rms_px
+    assert exposure.wcs["SCI,2"].wfc3gwcs_meta["pointing_fit"]["rms_px"] == exposure.fit.rms_px
 
 
 @pytest.mark.parametrize("ext", ["SCI,1", "SCI,2"])

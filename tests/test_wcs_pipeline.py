@@ -32,7 +32,8 @@ def test_frames_and_metadata():
     assert tuple(w.available_frames) == FRAME_NAMES
     assert w.bounding_box.bounding_box() == ((-0.5, 4095.5), (-0.5, 2050.5))
     assert w.pixel_shape == (4096, 2051)
-    assert w.meta["filter"] == "F606W" and w.meta["chip"] == 1
+    assert w.wfc3gwcs_meta["filter"] == "F606W" and w.wfc3gwcs_meta["chip"] == 1
+    assert w.meta.name == "meta"  # gwcs's frame access is not shadowed by our metadata
 
 
 @pytest.mark.parametrize("roll", [0.0, 35.0, 90.0, 180.0, 270.0])

@@ -8,7 +8,19 @@ from astropy.io import fits
 from astropy.wcs import WCS as FitsWCS
 from gwcs import WCS
 
-__all__ = ["sip_error", "to_fits_sip"]
+__all__ = ["meta_scale", "sip_error", "to_fits_sip"]
+
+
+def meta_scale(wcs: WCS) -> float:
+    """Return the scale of ``wcs``'s meta -> tangent step, arcsec per meta pixel.
+
+    Read from the transform itself (one meta pixel along +Y at the origin of the meta
+    frame), so it works for a WCS read back from ASDF too.
+    """
+    step = wcs.get_transform("meta", "tangent")
+    xi0, eta0 = step(0.0, 0.0)
+    xi1, eta1 = step(0.0, 1.0)
+    return float(np.hypot(xi1 - xi0, eta1 - eta0))
 
 
 def sip_error(wcs: WCS, header: fits.Header, *, step: int = 8) -> tuple[float, float]:
@@ -24,8 +36,7 @@ def sip_error(wcs: WCS, header: fits.Header, *, step: int = 8) -> tuple[float, f
     x, y = np.meshgrid(xs, ys)
     ra, dec = wcs(x, y)
     ra_s, dec_s = FitsWCS(header).all_pix2world(x, y, 0)
-    scale = wcs.meta["pointing"]
-    arcsec_per_px = 0.039773 * scale["vafactor"] * scale["scale_ratio"]
+    arcsec_per_px = meta_scale(wcs)
     sep = SkyCoord(ra, dec, unit="deg").separation(SkyCoord(ra_s, dec_s, unit="deg"))
     px = sep.to_value("arcsec") / arcsec_per_px
     return float(px.max()), float(np.sqrt(np.mean(px**2)))

@@ -379,9 +379,9 @@ def wcs_from_exposure(path_or_hdulist, *, fix_scale: bool = False, step: int = F
 
     One pointing is fitted jointly to all SCI extensions (see :func:`fit_exposure_pointing`)
     unless ``pointing`` is given, in which case the fit is still computed for the report but
-    ``pointing`` is used. Each WCS carries ``wcs.meta["pointing_fit"]`` (the report as a
-    dict) and ``wcs.meta["header"]`` (what was read from its extension). The fit is logged
-    on the ``wfc3gwcs.wcs`` logger.
+    ``pointing`` is used. Each WCS carries ``wcs.wfc3gwcs_meta["pointing_fit"]`` (the report
+    as a dict) and ``wcs.wfc3gwcs_meta["header"]`` (what was read from its extension). The
+    fit is logged on the ``wfc3gwcs.wcs`` logger.
     """
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
@@ -399,9 +399,9 @@ def wcs_from_exposure(path_or_hdulist, *, fix_scale: bool = False, step: int = F
                          f" image geometry (SIZAXIS2 x SIZAXIS1) is {c.shape[0]} x"
                          f" {c.shape[1]}; the WCS covers the latter")
         w = build_wcs(c.filter, c.chip, use, shape=c.shape, ltv=c.ltv)
-        w.meta["pointing_fit"] = fit.as_dict()
-        w.meta["header"] = _chip_dict(c)
-        w.meta["source"] = source
+        w.wfc3gwcs_meta["pointing_fit"] = fit.as_dict()
+        w.wfc3gwcs_meta["header"] = _chip_dict(c)
+        w.wfc3gwcs_meta["source"] = source
         out[c.label] = w
     for n in notes:
         log.info(n)
@@ -465,7 +465,8 @@ def header_agreement(wcs: WCS, path_or_hdulist, ext, *, step: int = 16
 
     hdulist, close = _open(path_or_hdulist)
     try:
-        chip = read_chip_header(hdulist, ext, filter=wcs.meta.get("filter"))
+        info = getattr(wcs, "wfc3gwcs_meta", {})
+        chip = read_chip_header(hdulist, ext, filter=info.get("filter"))
         x, y = chip_grid(chip, step)
         ra, dec = _header_wcs(hdulist, chip.ext).all_pix2world(x, y, 0)
     finally:

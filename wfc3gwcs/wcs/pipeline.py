@@ -49,7 +49,9 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
         ``tangent`` (arcsec) -> ``world`` (ICRS). ``bounding_box`` and ``pixel_shape`` are
         the image; outside it both outputs are NaN in both directions. Every step has an
         analytic or exact inverse, so ``world_to_pixel`` never uses
-        ``WCS.numerical_inverse``.
+        ``WCS.numerical_inverse``. ``wcs.wfc3gwcs_meta`` (a plain dict, not written to ASDF)
+        records filter, chip, shape, LTV and the pointing; note that ``wcs.meta`` is gwcs's
+        attribute access to the ``meta`` *frame*.
 
     Examples
     --------
@@ -74,6 +76,6 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
     wcs = WCS(steps, name=name or f"wfc3uvis_{filter.lower()}_chip{chip}")
     wcs.bounding_box = image_bounding_box(shape)
     wcs.pixel_shape = (shape[1], shape[0])
-    wcs.meta = {"filter": filter, "chip": chip, "shape": list(shape), "ltv": list(ltv),
-                "pointing": pointing.as_dict()}
+    wcs.wfc3gwcs_meta = {"filter": filter, "chip": chip, "shape": list(shape),
+                         "ltv": list(ltv), "pointing": pointing.as_dict()}
     return wcs
