@@ -145,3 +145,29 @@ def test_schema_example_validates_and_loads(tmp_path):
     assert model.table_x[1, 0] == 0.03
     dx, dy = model(50.0, 12.5)  # first x-zone (one cell): linear in y between rows 0, 1
     assert dx == 0.0 + (12.5 - 0.0) / 50.0 * 0.03 and dy == 0.0
+
+
+def test_every_schema_file_is_packaged():
+    """Each file in the top-level schemas/ folder is served and matched by package-data."""
+    import fnmatch
+    import tomllib
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    if not (repo / "pyproject.toml").is_file():
+        pytest.fail("tests must run from the source tree")
+    config = tomllib.loads((repo / "pyproject.toml").read_text())
+    globs = config["tool"]["setuptools"]["package-data"]["wfc3gwcs.asdf"]
+    files = sorted(p.relative_to(repo) for p in (repo / "schemas").rglob("*") if p.is_file())
+    assert len(files) == 4
+    for rel in files:
+        packaged = Path("schemas", *rel.parts[1:]).as_posix()
+        assert any(fnmatch.fnmatch(packaged, g) and packaged.count("/") == g.count("/")
+                   for g in globs), packaged
+    # the package path is the top-level folder in a source tree (symbolic link)
+    assert ext.schemas_root().resolve() == (repo / "schemas").resolve()
+    for rel in files:
+        uri_prefix = ext.MANIFEST_URI_PREFIX if "manifests" in rel.parts else (
+            ext.SCHEMA_URI_PREFIX)
+        content = asdf.get_config().resource_manager[uri_prefix + rel.stem]
+        assert content == (repo / rel).read_bytes()

@@ -43,8 +43,9 @@ def find_table(model):
 
 def sample_points() -> tuple[np.ndarray, np.ndarray]:
     """Return the ``(x, y)`` points (astropy pixels, centre of first pixel at 0) used to
-    check that a file's model chain is the one its numbers define: a 9 x 5 grid over the
-    chip, edges included, plus one point in every look-up-table cell row and column."""
+    check that a file's model chain is the one its numbers define: a 48 x 24 grid, 9 x 5
+    evenly spaced values including the chip edges plus every 107 px in x and 113 px in y
+    (about one per look-up-table cell)."""
     xs = np.concatenate([np.linspace(-0.5, 4095.5, 9), np.arange(0.0, 4096.0, 107.0)])
     ys = np.concatenate([np.linspace(-0.5, 2050.5, 5), np.arange(0.0, 2051.0, 113.0)])
     x, y = np.meshgrid(xs, ys)
