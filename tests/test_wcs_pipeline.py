@@ -119,3 +119,18 @@ def test_build_wcs_refuses_bad_inputs():
         build_wcs("F606W", 3, Pointing(0.0, 0.0))
     with pytest.raises(TypeError, match="Pointing"):
         build_wcs("F606W", 1, (0.0, 0.0, 0.0))
+
+
+def test_asdf_round_trip_keeps_exact_inverse_and_image_mask(tmp_path, no_numerical_inverse):
+    import wfc3gwcs
+
+    p = Pointing(201.69, -47.48, 35.0, vafactor=0.99998, scale_ratio=1.0001)
+    sub = build_wcs("F814W", 2, p, shape=(512, 1024), ltv=(-2000.0, -1200.0))
+    loaded = wfc3gwcs.load(wfc3gwcs.save(sub, tmp_path / "sub.asdf"))
+    x, y = _grid(step=31, shape=(512, 1024))
+    np.testing.assert_allclose(np.array(loaded(x, y)), np.array(sub(x, y)), rtol=0, atol=1e-12)
+    xi, yi = loaded.world_to_pixel(loaded.pixel_to_world(x, y))
+    assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+    full = build_wcs("F814W", 2, p)
+    xo, yo = loaded.invert(*full(100.0, 1300.0))  # on the chip, off the subarray (in x only)
+    assert np.isnan(xo) and np.isnan(yo)

@@ -52,6 +52,13 @@ log = logging.getLogger("wfc3gwcs.wcs")
 FIT_STEP: int = 64
 
 
+#: A path to a FITS file or an open HDUList.
+PathOrHDUList = str | os.PathLike | fits.HDUList
+
+#: An extension: index, ``(EXTNAME, EXTVER)`` or ``"SCI,1"``.
+ExtSpec = int | tuple[str, int] | str
+
+
 class HeaderError(ValueError):
     """A FITS header the Bellini et al. (2011) solution cannot be applied to."""
 
@@ -129,7 +136,7 @@ class ChipHeader:
         return f"{self.ext[0]},{self.ext[1]}"
 
 
-def _open(path_or_hdulist) -> tuple[fits.HDUList, bool]:
+def _open(path_or_hdulist: PathOrHDUList) -> tuple[fits.HDUList, bool]:
     if isinstance(path_or_hdulist, fits.HDUList):
         return path_or_hdulist, False
     if isinstance(path_or_hdulist, (str, os.PathLike)):
@@ -167,7 +174,7 @@ def _value(primary, header, key, default=None):
     return default
 
 
-def read_chip_header(hdulist: fits.HDUList, ext, *, filter: str | None = None,
+def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None = None,
                      use_nearest_filter: bool = False) -> ChipHeader:
     """Read and check one SCI extension of a WFC3/UVIS exposure.
 
@@ -301,7 +308,8 @@ def _chip_meta(chip: ChipHeader, x, y, solution=None):
     return model(x - chip.ltv[0], y - chip.ltv[1])
 
 
-def fit_exposure_pointing(path_or_hdulist, exts=None, *, fix_scale: bool = False,
+def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
+                          exts: list[ExtSpec] | None = None, *, fix_scale: bool = False,
                           step: int = FIT_STEP, reference: tuple[float, float] = REFERENCE_META,
                           filter: str | None = None, use_nearest_filter: bool = False
                           ) -> tuple[PointingFit, list[ChipHeader]]:
@@ -371,7 +379,8 @@ class ExposureWCS:
     notes: list[str] = field(default_factory=list)
 
 
-def wcs_from_exposure(path_or_hdulist, *, fix_scale: bool = False, step: int = FIT_STEP,
+def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False,
+                      step: int = FIT_STEP,
                       reference: tuple[float, float] = REFERENCE_META,
                       filter: str | None = None, use_nearest_filter: bool = False,
                       pointing: Pointing | None = None) -> ExposureWCS:
@@ -416,7 +425,8 @@ def _chip_dict(c: ChipHeader) -> dict:
             "wcsname": c.wcsname, "orientat": c.orientat}
 
 
-def wcs_from_fits(path_or_hdulist, ext=("SCI", 1), **kwargs) -> WCS:
+def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
+                  **kwargs) -> WCS:
     """Return the gwcs WCS of one SCI extension of a WFC3/UVIS ``_flt``/``_flc`` image.
 
     Parameters
@@ -453,7 +463,7 @@ def wcs_from_fits(path_or_hdulist, ext=("SCI", 1), **kwargs) -> WCS:
     return exposure.wcs[label]
 
 
-def header_agreement(wcs: WCS, path_or_hdulist, ext, *, step: int = 16
+def header_agreement(wcs: WCS, path_or_hdulist: PathOrHDUList, ext: ExtSpec, *, step: int = 16
                      ) -> tuple[float, float, int]:
     """Compare ``wcs`` with the header's own WCS over a grid on the image of ``ext``.
 
