@@ -187,3 +187,29 @@ def test_filter_without_solution_nearest_only_on_request():
     assert e.chips["SCI,1"].filter == "F555W" and e.chips["SCI,1"].header_filter == "F502N"
     e = wcs_from_exposure(h, filter="f606w")
     assert e.chips["SCI,2"].filter == "F606W"
+
+
+def _with_d2im(shift_px: float) -> fits.HDUList:
+    """The real header plus a D2IM look-up table on SCI,1: a constant +shift in x."""
+    h = _copy()
+    d = fits.ImageHDU(np.full((2, 64), shift_px, dtype=np.float32), name="D2IMARR")
+    d.header.update(EXTVER=1, CRPIX1=1.0, CRVAL1=0.0, CDELT1=4096 / 63, CRPIX2=1.0,
+                    CRVAL2=0.0, CDELT2=2051.0)
+    h.append(d)
+    hdr = h["SCI", 1].header
+    hdr["D2IMDIS1"] = "LOOKUP"
+    hdr["D2IMERR1"] = shift_px
+    for value in ("EXTVER: 1", "NAXES: 1", "AXIS.1: 1"):
+        hdr.append(fits.Card.fromstring(f"D2IM1   = '{value}'"))
+    return h
+
+
+def test_header_lookup_table_distortion_is_used(exposure):
+    """all_pix2world with the file's look-up tables: a 0.3-px D2IM shows up in full."""
+    h = _with_d2im(0.3)
+    rms, mx, _ = header_agreement(exposure.wcs["SCI,1"], h, "SCI,1", step=64)
+    assert mx < 0.3 + 0.07 + 0.01  # the shift plus at most the no-D2IM max difference
+    assert rms == pytest.approx(0.3, abs=0.03)
+    fit = wcs_from_exposure(h).fit
+    # one chip moved by 0.3 px against the other: one joint pointing cannot absorb it
+    assert fit.per_group["SCI,1"][0] > 0.1 and fit.rms_px > 2 * exposure.fit.rms_px
