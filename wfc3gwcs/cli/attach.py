@@ -22,7 +22,7 @@ from pathlib import Path
 import asdf
 
 from .. import __version__
-from ..wcs.fits import FIT_STEP, _chip_dict, wcs_from_exposure
+from ..wcs.fits import FIT_STEP, wcs_from_exposure
 
 
 def add_parser(subparsers) -> None:
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     tree = {
         "wcs": exposure.wcs,
         "pointing_fit": exposure.fit.as_dict(),
-        "chips": {label: _chip_dict(c) for label, c in exposure.chips.items()},
+        "chips": {label: c.as_dict() for label, c in exposure.chips.items()},
         "source": image.name,
         "notes": exposure.notes,
         "wfc3gwcs_version": __version__,

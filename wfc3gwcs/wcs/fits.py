@@ -130,6 +130,14 @@ class ChipHeader:
     wcsname: str = ""
     orientat: float | None = None
 
+    def as_dict(self) -> dict:
+        """Return the fields as plain Python values (for ASDF, YAML or JSON)."""
+        return {"ext": list(self.ext), "filter": self.filter,
+                "header_filter": self.header_filter, "chip": self.chip,
+                "ccdchip": self.ccdchip, "vafactor": self.vafactor, "ltv": list(self.ltv),
+                "shape": list(self.shape), "data_shape": list(self.data_shape),
+                "wcsname": self.wcsname, "orientat": self.orientat}
+
     @property
     def label(self) -> str:
         """``"SCI,1"`` style label of the extension."""
@@ -409,20 +417,13 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
                          f" {c.shape[1]}; the WCS covers the latter")
         w = build_wcs(c.filter, c.chip, use, shape=c.shape, ltv=c.ltv)
         w.wfc3gwcs_meta["pointing_fit"] = fit.as_dict()
-        w.wfc3gwcs_meta["header"] = _chip_dict(c)
+        w.wfc3gwcs_meta["header"] = c.as_dict()
         w.wfc3gwcs_meta["source"] = source
         out[c.label] = w
     for n in notes:
         log.info(n)
     return ExposureWCS(wcs=out, chips={c.label: c for c in chips}, fit=fit, source=source,
                        notes=notes)
-
-
-def _chip_dict(c: ChipHeader) -> dict:
-    return {"ext": [c.ext[0], c.ext[1]], "filter": c.filter, "header_filter": c.header_filter,
-            "chip": c.chip, "ccdchip": c.ccdchip, "vafactor": c.vafactor,
-            "ltv": list(c.ltv), "shape": list(c.shape), "data_shape": list(c.data_shape),
-            "wcsname": c.wcsname, "orientat": c.orientat}
 
 
 def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
