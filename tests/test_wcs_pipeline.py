@@ -134,3 +134,13 @@ def test_asdf_round_trip_keeps_exact_inverse_and_image_mask(tmp_path, no_numeric
     full = build_wcs("F814W", 2, p)
     xo, yo = loaded.invert(*full(100.0, 1300.0))  # on the chip, off the subarray (in x only)
     assert np.isnan(xo) and np.isnan(yo)
+
+
+def test_antipode_of_the_field_is_not_mapped_onto_the_image():
+    """The gnomonic inverse must not mirror the far hemisphere onto the detector."""
+    w = example_wcs()
+    ra, dec = w(2047.0, 1025.0)
+    x, y = w.backward_transform((ra + 180.0) % 360.0, -dec)
+    assert np.isnan(x) and np.isnan(y)
+    x, y = w.world_to_pixel_values((ra + 180.0) % 360.0, -dec)
+    assert np.isnan(x) and np.isnan(y)
