@@ -18,6 +18,7 @@ from astropy.modeling.bounding_box import ModelBoundingBox
 from astropy.modeling.models import Identity, Shift
 
 from .conventions import CHIP_SHAPE_XY, PAPER_MINUS_ASTROPY
+from .fast.fused import FusedChain, fuse
 from .models.inverse import CorrectionInverse
 from .models.linear import chip2_to_chip1, to_meta
 from .models.lithographic import LithographicTable
@@ -28,6 +29,8 @@ __all__ = [
     "chip_to_meta_model",
     "correction_model",
     "distortion_model",
+    "from_paper_model",
+    "meta_to_chip_model",
     "solution_model",
     "to_paper_model",
 ]
@@ -35,8 +38,17 @@ __all__ = [
 
 def to_paper_model() -> CompoundModel:
     """Return ``Shift(0.5) & Shift(0.5)``: astropy (0-based) pixels -> paper pixels."""
-    model = Shift(PAPER_MINUS_ASTROPY) & Shift(PAPER_MINUS_ASTROPY)
+    model = (Shift(PAPER_MINUS_ASTROPY, name="to_paper_x")
+             & Shift(PAPER_MINUS_ASTROPY, name="to_paper_y"))
     model.name = "to_paper"
+    return model
+
+
+def from_paper_model() -> CompoundModel:
+    """Return ``Shift(-0.5) & Shift(-0.5)``: paper pixels -> astropy (0-based) pixels."""
+    model = (Shift(-PAPER_MINUS_ASTROPY, name="from_paper_x")
+             & Shift(-PAPER_MINUS_ASTROPY, name="from_paper_y"))
+    model.name = "from_paper"
     return model
 
 
@@ -67,7 +79,23 @@ def chip_to_meta_model(solution: Solution) -> Model:
     return model
 
 
-def solution_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
+def meta_to_chip_model(solution: Solution) -> Model:
+    """Return the exact inverse of :func:`chip_to_meta_model` (paper convention)."""
+    forward = chip_to_meta_model(solution)
+    if solution.chip == 1:
+        inverse = forward.inverse
+        inverse.name = "to_meta_inverse"
+        return inverse
+    to_meta_inv = forward["to_meta"].inverse
+    to_meta_inv.name = "to_meta_inverse"
+    chip_inv = forward["chip2_to_chip1"].inverse
+    chip_inv.name = "chip2_to_chip1_inverse"
+    model = to_meta_inv | chip_inv
+    model.name = "meta_to_chip"
+    return model
+
+
+def solution_model(solution: Solution, *, bounds_error: bool = True) -> FusedChain:
     """Return the whole chain of ``solution``: astropy pixels -> meta frame (paper convention).
 
     Parameters
@@ -80,24 +108,31 @@ def solution_model(solution: Solution, *, bounds_error: bool = True) -> Compound
 
     Returns
     -------
-    astropy.modeling.CompoundModel
-        Inputs ``(x, y)`` 0-based (centre of first pixel at 0), outputs meta ``(X, Y)`` in the
-        paper's convention, with an exact ``inverse`` and the chip as ``bounding_box``.
+    FusedChain
+        A :class:`~astropy.modeling.CompoundModel` ``to_paper | correction | chip_to_meta``
+        evaluated by a fused compiled kernel (:mod:`wfc3gwcs.fast`). Inputs ``(x, y)``
+        0-based (centre of first pixel at 0), outputs meta ``(X, Y)`` in the paper's
+        convention; exact ``inverse`` (also fused); the chip as ``bounding_box``.
     """
-    model = (to_paper_model() | correction_model(solution, bounds_error=bounds_error)
-             | chip_to_meta_model(solution))
-    model.name = f"wfc3uvis_{solution.filter.lower()}_chip{solution.chip}"
-    model.inputs = ("x", "y")
-    model.outputs = ("X", "Y")
+    correction = correction_model(solution, bounds_error=bounds_error)
+    chain = to_paper_model() | correction | chip_to_meta_model(solution)
+    chain.name = f"wfc3uvis_{solution.filter.lower()}_chip{solution.chip}"
+    chain.inputs = ("x", "y")
+    chain.outputs = ("X", "Y")
+    inverse = meta_to_chip_model(solution) | correction.inverse | from_paper_model()
+    inverse.name = f"{chain.name}_inverse"
+    inverse.inputs = ("X", "Y")
+    inverse.outputs = ("x", "y")
+    chain.inverse = fuse("distortion_inverse", inverse)
     half = PAPER_MINUS_ASTROPY
-    model.bounding_box = ModelBoundingBox(
-        {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, model
+    chain.bounding_box = ModelBoundingBox(
+        {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, chain
     )
-    return model
+    return fuse("distortion", chain)
 
 
 def distortion_model(filter: str, chip: int, *, solution: Solution | None = None,
-                     bounds_error: bool = True) -> CompoundModel:
+                     bounds_error: bool = True) -> FusedChain:
     """Return the Bellini et al. (2011) distortion chain of ``filter`` and ``chip``.
 
     Parameters
@@ -113,7 +148,8 @@ def distortion_model(filter: str, chip: int, *, solution: Solution | None = None
 
     Returns
     -------
-    astropy.modeling.CompoundModel
+    FusedChain
+        A :class:`~astropy.modeling.CompoundModel` (evaluated by a fused kernel):
         ``(x, y)`` in astropy/gwcs pixels (centre of first pixel at 0) -> meta-frame
         ``(X, Y)`` in the paper's convention (centre of pixel (1, 1) at (0.5, 0.5)), i.e.
         what the paper's FORTRAN routine returns for that pixel. ``.inverse`` is exact.

@@ -45,7 +45,8 @@ def normalised_polynomial(a: Sequence[float], b: Sequence[float]) -> Model:
         normalised coefficients directly (``c1_0 = a_1``, ``c0_1 = a_2``, ...).
     """
     (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-    normalise = (Shift(-cx) | Scale(1.0 / nx)) & (Shift(-cy) | Scale(1.0 / ny))
+    normalise = ((Shift(-cx, name="centre_x") | Scale(1.0 / nx, name="norm_x"))
+                 & (Shift(-cy, name="centre_y") | Scale(1.0 / ny, name="norm_y")))
     normalise.name = "normalise"
     pair = _polynomial(a, "poly_x") & _polynomial(b, "poly_y")
     model = normalise | Mapping((0, 1, 0, 1)) | pair

@@ -1,0 +1,202 @@
+"""``FusedChain``: a compound model that evaluates with one compiled kernel.
+
+A :class:`FusedChain` *is* the composable :class:`~astropy.modeling.CompoundModel` (same
+tree, same sub-models, same parameters, indexable, composable, what ASDF stores); only its
+evaluation differs: when called on plain numbers it reads the current parameters off its
+sub-models and runs the fused kernel of :mod:`wfc3gwcs.fast.kernels` instead of one numpy
+pass per sub-model. Anything unusual (Quantity inputs, model sets, ``inputs_map``...) falls
+back to the generic compound evaluation. The kernel gives the chain's numbers to ~1e-12 px.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from astropy.modeling import CompoundModel
+from astropy.modeling.models import Polynomial2D
+
+from ..conventions import POLY_CENTRE, POLY_NORM
+from ..models.inverse import EDGE_SLACK, ZONE_SLACK, CorrectionInverse
+from ..models.lithographic import LithographicTable
+from ..models.polynomial import TERM_PARAMETERS
+from . import kernels
+
+__all__ = ["KINDS", "FusedChain", "fuse", "unfuse"]
+
+#: Chains with a kernel: the distortion chain and its inverse.
+KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
+
+_CALL_KWARGS = {"with_bounding_box", "fill_value"}
+
+
+def _grid_arrays(table: LithographicTable):
+    grid = table.grid
+    xstart = np.concatenate([[0], np.cumsum(grid.x_cells)[:-1]]).astype(np.int64)
+    ystart = np.concatenate([[0], np.cumsum(grid.y_cells)[:-1]]).astype(np.int64)
+    return (np.ascontiguousarray(grid.x_edges), xstart, grid.x_cells.astype(np.int64),
+            np.ascontiguousarray(grid.x_nodes), np.ascontiguousarray(grid.y_edges), ystart,
+            grid.y_cells.astype(np.int64), np.ascontiguousarray(grid.y_nodes))
+
+
+def _astropy_order(coeffs) -> list[float]:
+    """Table A coefficients (w = 1..9) as ``Polynomial2D(3).parameters``."""
+    by_name = dict(zip(TERM_PARAMETERS, map(float, coeffs), strict=True))
+    return [by_name.get(name, 0.0) for name in Polynomial2D(3).param_names]
+
+
+def _affine(model) -> list[float]:
+    m = model.matrix.value
+    t = model.translation.value
+    return [m[0, 0], m[0, 1], m[1, 0], m[1, 1], t[0], t[1]]
+
+
+_IDENTITY = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+
+
+def _forward_params(chain: CompoundModel) -> np.ndarray:
+    """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`) of a forward chain."""
+    names = chain.submodel_names
+    p = [chain["to_paper_x"].offset.value, chain["to_paper_y"].offset.value,
+         chain["centre_x"].offset.value, chain["centre_y"].offset.value,
+         chain["norm_x"].factor.value, chain["norm_y"].factor.value,
+         *chain["poly_x"].parameters, *chain["poly_y"].parameters]
+    p += _affine(chain["chip2_to_chip1"]) if "chip2_to_chip1" in names else _IDENTITY
+    p += _affine(chain["to_meta"])
+    return np.array(p, dtype=float)
+
+
+class FusedChain(CompoundModel):
+    """A distortion chain (or its inverse) evaluated by a fused compiled kernel.
+
+    Parameters
+    ----------
+    kind : {"distortion", "distortion_inverse"}
+        Which kernel evaluates the chain.
+    op, left, right
+        As for :class:`~astropy.modeling.CompoundModel`.
+    """
+
+    def __init__(self, kind: str, op, left, right, name=None):
+        if kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        super().__init__(op, left, right, name=name)
+        self.kind = kind
+
+    # -- parameters read off the live sub-models -------------------------------------
+    def _table(self) -> LithographicTable:
+        if self.kind == "distortion":
+            return self["lithographic_table"]
+        return self["correction_inverse"].table
+
+    def _kernel_args(self):
+        table = self._table()
+        g = _grid_arrays(table)
+        tx = np.ascontiguousarray(table.table_x)
+        ty = np.ascontiguousarray(table.table_y)
+        return g, tx, ty, not table.is_zero
+
+    def _fused_forward(self, x, y, fill):
+        g, tx, ty, has_table = self._kernel_args()
+        p = _forward_params(self)
+        out_x, out_y = np.empty_like(x), np.empty_like(y)
+        bad = kernels.distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill)
+        return out_x, out_y, bad
+
+    def _inverse_params(self):
+        inv: CorrectionInverse = self["correction_inverse"]
+        names = self.submodel_names
+        q = _affine(self["to_meta_inverse"])
+        q += (_affine(self["chip2_to_chip1_inverse"]) if "chip2_to_chip1_inverse" in names
+              else _IDENTITY)
+        (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
+        # Forward layout for Newton: shifts (astropy -> paper), centres, norms, polynomials.
+        p = [-self["from_paper_x"].offset.value, -self["from_paper_y"].offset.value,
+             -cx, -cy, 1.0 / nx, 1.0 / ny, *_astropy_order(inv.a), *_astropy_order(inv.b),
+             *_IDENTITY, *_IDENTITY]
+        return np.array(q, dtype=float), np.array(p, dtype=float), inv
+
+    def _fused_inverse(self, X, Y, fill):
+        q, p, inv = self._inverse_params()
+        g, tx, ty, has_table = self._kernel_args()
+        reach = 0.0
+        if has_table:
+            reach = 1.5 * max(np.abs(tx).max(), np.abs(ty).max()) + 1e-9
+        out_x, out_y = np.empty_like(X), np.empty_like(Y)
+        bad = kernels.distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x,
+                                         out_y, fill, inv.tolerance, inv.max_iterations,
+                                         ZONE_SLACK, EDGE_SLACK)
+        return out_x, out_y, bad
+
+    # -- evaluation -------------------------------------------------------------------
+    def _bounds_error(self) -> bool:
+        if self.kind == "distortion":
+            return self["lithographic_table"].bounds_error
+        return self["correction_inverse"].bounds_error
+
+    def __call__(self, *args, **kwargs):
+        if len(args) != 2 or set(kwargs) - _CALL_KWARGS or not _plain(args):
+            return super().__call__(*args, **kwargs)
+        with_bbox = kwargs.get("with_bounding_box", False)
+        fill = float(kwargs.get("fill_value", np.nan))
+        a, b = np.broadcast_arrays(np.asarray(args[0], dtype=float),
+                                   np.asarray(args[1], dtype=float))
+        shape = a.shape
+        a = np.ascontiguousarray(a).ravel()
+        b = np.ascontiguousarray(b).ravel()
+        if self.kind == "distortion":
+            out_x, out_y, bad = self._fused_forward(a, b, fill)
+        else:
+            out_x, out_y, bad = self._fused_inverse(a, b, fill)
+        if bad and self._bounds_error() and not with_bbox:
+            # Let the composable chain raise its own, precise error.
+            return super().__call__(*args, **kwargs)
+        if shape == ():
+            return float(out_x[0]), float(out_y[0])
+        return out_x.reshape(shape), out_y.reshape(shape)
+
+    def evaluate(self, *args, **kwargs):
+        if len(args) == 2 and not kwargs and _plain(args):
+            return self(*args)
+        return super().evaluate(*args, **kwargs)
+
+    def __reduce__(self):
+        return (_rebuild, (self.kind, self.op, self.left, self.right, self.name,
+                           self._user_inverse, self._user_bounding_box))
+
+
+def _rebuild(kind, op, left, right, name, inverse, bbox):
+    model = FusedChain(kind, op, left, right, name=name)
+    if inverse is not None:
+        model.inverse = inverse
+    if bbox is not None:
+        model._user_bounding_box = bbox
+    return model
+
+
+def _plain(args) -> bool:
+    for a in args:
+        if hasattr(a, "unit") or (isinstance(a, np.ndarray) and a.dtype.kind not in "fiu"):
+            return False
+    return True
+
+
+def fuse(kind: str, chain: CompoundModel) -> FusedChain:
+    """Return ``chain`` as a :class:`FusedChain` of ``kind`` (same sub-models, name, inputs,
+    outputs, inverse and bounding box)."""
+    fused = FusedChain(kind, chain.op, chain.left, chain.right, name=chain.name)
+    fused.inputs, fused.outputs = chain.inputs, chain.outputs
+    if chain._user_inverse is not None:
+        fused.inverse = chain._user_inverse
+    if chain._user_bounding_box is not None:
+        fused.bounding_box = chain.bounding_box
+    return fused
+
+
+def unfuse(chain: FusedChain) -> CompoundModel:
+    """Return the plain :class:`~astropy.modeling.CompoundModel` of a fused chain."""
+    plain = CompoundModel(chain.op, chain.left, chain.right, name=chain.name)
+    plain.inputs, plain.outputs = chain.inputs, chain.outputs
+    if chain._user_inverse is not None:
+        plain.inverse = chain._user_inverse
+    if chain._user_bounding_box is not None:
+        plain.bounding_box = chain.bounding_box
+    return plain

@@ -1,0 +1,257 @@
+"""Compiled (numba) kernels of the distortion chain and its inverse.
+
+Each kernel does, point by point and in one pass, what the composable chain of
+:mod:`wfc3gwcs.distortion` does with one numpy array per step. They take plain float64
+arrays and parameter vectors (see :mod:`wfc3gwcs.fast.fused` for how these are read off the
+chain's models) and run in parallel over points.
+
+Parameter vector ``p`` of the forward chain (all positions in pixels):
+
+====== ==========================================================================
+index  meaning
+====== ==========================================================================
+0, 1   to_paper shifts (x, y): astropy -> paper convention (+0.5)
+2, 3   polynomial centre shifts (-2048, -1024)
+4, 5   polynomial normalisation scales (1/2048, 1/1024)
+6-15   poly_x ``Polynomial2D`` parameters in astropy order c0_0 c1_0 c2_0 c3_0 c0_1
+       c0_2 c0_3 c1_1 c1_2 c2_1
+16-25  poly_y, same order
+26-31  first affine (chip2_to_chip1, identity for chip 1): m00 m01 m10 m11 t0 t1
+32-37  second affine (to_meta): m00 m01 m10 m11 t0 t1
+====== ==========================================================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+N_PARAMS = 38
+
+
+@njit(cache=True, inline="always")
+def _poly(c, o, u, v):
+    # Polynomial2D(3), parameters c[o:o+10] in astropy order.
+    return (c[o] + u * (c[o + 1] + u * (c[o + 2] + u * c[o + 3]))
+            + v * (c[o + 4] + v * (c[o + 5] + v * c[o + 6]))
+            + u * v * (c[o + 7] + v * c[o + 8] + u * c[o + 9]))
+
+
+@njit(cache=True, inline="always")
+def _poly_grad(c, o, u, v):
+    du = (c[o + 1] + 2.0 * c[o + 2] * u + 3.0 * c[o + 3] * u * u
+          + v * (c[o + 7] + v * c[o + 8] + 2.0 * u * c[o + 9]))
+    dv = (c[o + 4] + 2.0 * c[o + 5] * v + 3.0 * c[o + 6] * v * v
+          + u * (c[o + 7] + 2.0 * v * c[o + 8] + u * c[o + 9]))
+    return du, dv
+
+
+@njit(cache=True, inline="always")
+def _zone(edges, v):
+    # Zone index; a point on a line belongs to the zone above it.
+    z = 0
+    for k in range(1, edges.size - 1):
+        if v >= edges[k]:
+            z = k
+    return z
+
+
+@njit(cache=True, inline="always")
+def _interval(nodes, start, count, v):
+    # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count).
+    if count == 1:
+        return start, start, 0.0, 0.0
+    i0 = start
+    for k in range(start + 1, start + count - 1):
+        if v >= nodes[k]:
+            i0 = k
+    i1 = i0 + 1
+    inv = 1.0 / (nodes[i1] - nodes[i0])
+    return i0, i1, (v - nodes[i0]) * inv, inv
+
+
+@njit(cache=True, inline="always")
+def _table(g, tx, ty, x, y, zx, zy):
+    """Bilinear table values and Jacobian at (x, y) inside zones (zx, zy)."""
+    _, xstart, xcount, xnodes, _, ystart, ycount, ynodes = g
+    i0, i1, t, kx = _interval(xnodes, xstart[zx], xcount[zx], x)
+    j0, j1, s, ky = _interval(ynodes, ystart[zy], ycount[zy], y)
+    a00, a01, a10, a11 = tx[j0, i0], tx[j0, i1], tx[j1, i0], tx[j1, i1]
+    b00, b01, b10, b11 = ty[j0, i0], ty[j0, i1], ty[j1, i0], ty[j1, i1]
+    abot, atop = a00 + t * (a01 - a00), a10 + t * (a11 - a10)
+    bbot, btop = b00 + t * (b01 - b00), b10 + t * (b11 - b10)
+    vx = abot + s * (atop - abot)
+    vy = bbot + s * (btop - bbot)
+    vxx = ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx
+    vxy = (atop - abot) * ky
+    vyx = ((1.0 - s) * (b01 - b00) + s * (b11 - b10)) * kx
+    vyy = (btop - bbot) * ky
+    return vx, vy, vxx, vxy, vyx, vyy
+
+
+@njit(cache=True)
+def _forward_point(p, g, tx, ty, has_table, x, y):
+    xp = x + p[0]
+    yp = y + p[1]
+    u = (xp + p[2]) * p[4]
+    v = (yp + p[3]) * p[5]
+    xc = xp + _poly(p, 6, u, v)
+    yc = yp + _poly(p, 16, u, v)
+    if has_table:
+        xedges, yedges = g[0], g[4]
+        lx, ly, _, _, _, _ = _table(g, tx, ty, xp, yp, _zone(xedges, xp), _zone(yedges, yp))
+        xc += lx
+        yc += ly
+    x1 = p[26] * xc + p[27] * yc + p[30]
+    y1 = p[28] * xc + p[29] * yc + p[31]
+    return p[32] * x1 + p[33] * y1 + p[36], p[34] * x1 + p[35] * y1 + p[37]
+
+
+@njit(cache=True, parallel=True)
+def distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
+    """Detector (astropy pixels) -> meta (paper). Returns the count of off-chip points.
+
+    Off-chip or non-finite points get ``fill`` in both outputs.
+    """
+    xedges, yedges = g[0], g[4]
+    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
+    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
+    n = x.size
+    bad = np.zeros(n, dtype=np.bool_)
+    for i in prange(n):
+        xp = x[i] + p[0]
+        yp = y[i] + p[1]
+        if not (xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi):
+            out_x[i] = fill
+            out_y[i] = fill
+            bad[i] = True
+            continue
+        out_x[i], out_y[i] = _forward_point(p, g, tx, ty, has_table, x[i], y[i])
+    return bad.sum()
+
+
+@njit(cache=True, inline="always")
+def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
+    for _ in range(max_iter):
+        u = (x + p[2]) * p[4]
+        v = (y + p[3]) * p[5]
+        fx = x + _poly(p, 6, u, v) - xc
+        fy = y + _poly(p, 16, u, v) - yc
+        pxu, pxv = _poly_grad(p, 6, u, v)
+        pyu, pyv = _poly_grad(p, 16, u, v)
+        j11 = 1.0 + pxu * p[4]
+        j12 = pxv * p[5]
+        j21 = pyu * p[4]
+        j22 = 1.0 + pyv * p[5]
+        if use_table:
+            lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
+            fx += lx
+            fy += ly
+            j11 += lxx
+            j12 += lxy
+            j21 += lyx
+            j22 += lyy
+        det = j11 * j22 - j12 * j21
+        sx = (j22 * fx - j12 * fy) / det
+        sy = (j11 * fy - j21 * fx) / det
+        x -= sx
+        y -= sy
+        if not (math.isfinite(sx) and math.isfinite(sy)):
+            return x, y, False
+        if abs(sx) < tol and abs(sy) < tol:
+            return x, y, True
+    return x, y, False
+
+
+@njit(cache=True, inline="always")
+def _snap(edges, z, v, slack):
+    lo = edges[z]
+    hi = edges[z + 1]
+    top = hi if z == edges.size - 2 else np.nextafter(hi, -np.inf)
+    inside = v >= lo - slack and v <= top + slack
+    if inside:
+        v = min(max(v, lo), top)
+    return v, inside
+
+
+@njit(cache=True)
+def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_slack,
+                   edge_slack):
+    # q: inverse affines (to_meta^-1 then chip2_to_chip1^-1), 12 values.
+    x1 = q[0] * X + q[1] * Y + q[4]
+    y1 = q[2] * X + q[3] * Y + q[5]
+    xc = q[6] * x1 + q[7] * y1 + q[10]
+    yc = q[8] * x1 + q[9] * y1 + q[11]
+    u = (xc + p[2]) * p[4]
+    v = (yc + p[3]) * p[5]
+    x0 = xc - _poly(p, 6, u, v)
+    y0 = yc - _poly(p, 16, u, v)
+    x0, y0, ok = _newton(p, g, tx, ty, False, 0, 0, xc, yc, x0, y0, tol, max_iter)
+    if not ok:
+        return np.nan, np.nan, False
+    xedges, yedges = g[0], g[4]
+    if has_table:
+        zx_lo, zx_hi = _zone(xedges, x0 - reach), _zone(xedges, x0 + reach)
+        zy_lo, zy_hi = _zone(yedges, y0 - reach), _zone(yedges, y0 + reach)
+        found = False
+        sx, sy, cnt = 0.0, 0.0, 0
+        rx, ry = np.nan, np.nan
+        for combo in range(4):
+            zx = zx_hi if combo < 2 else zx_lo
+            zy = zy_hi if combo % 2 == 0 else zy_lo
+            if combo == 1 and zy_lo == zy_hi:
+                continue
+            if combo == 2 and zx_lo == zx_hi:
+                continue
+            if combo == 3 and (zx_lo == zx_hi or zy_lo == zy_hi):
+                continue
+            xs, ys, conv = _newton(p, g, tx, ty, True, zx, zy, xc, yc, x0, y0, tol, max_iter)
+            if not conv:
+                continue
+            xs, inx = _snap(xedges, zx, xs, zone_slack)
+            ys, iny = _snap(yedges, zy, ys, zone_slack)
+            if inx and iny and not found:
+                rx, ry = xs, ys
+                found = True
+            sx += xs
+            sy += ys
+            cnt += 1
+        if not found:
+            if cnt == 0:
+                return np.nan, np.nan, False
+            rx, ry = sx / cnt, sy / cnt
+        x0, y0 = rx, ry
+    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
+    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
+    on = (x0 >= x_lo - edge_slack and x0 <= x_hi + edge_slack
+          and y0 >= y_lo - edge_slack and y0 <= y_hi + edge_slack)
+    x0 = min(max(x0, x_lo), x_hi)
+    y0 = min(max(y0, y_lo), y_hi)
+    return x0 - p[0], y0 - p[1], on
+
+
+@njit(cache=True, parallel=True)
+def distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
+                       max_iter, zone_slack, edge_slack):
+    """Meta (paper) -> detector (astropy pixels). Returns the count of points with no
+    preimage on the chip (they get ``fill``)."""
+    n = X.size
+    bad = np.zeros(n, dtype=np.bool_)
+    for i in prange(n):
+        if not (math.isfinite(X[i]) and math.isfinite(Y[i])):
+            out_x[i] = fill
+            out_y[i] = fill
+            bad[i] = True
+            continue
+        x, y, ok = _inverse_point(q, p, g, tx, ty, has_table, reach, X[i], Y[i], tol,
+                                  max_iter, zone_slack, edge_slack)
+        if ok:
+            out_x[i] = x
+            out_y[i] = y
+        else:
+            out_x[i] = fill
+            out_y[i] = fill
+            bad[i] = True
+    return bad.sum()
