@@ -27,6 +27,9 @@ KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
 
 _CALL_KWARGS = {"with_bounding_box", "fill_value"}
 
+#: Inputs of at least this many points run on all cores; fewer run serially.
+PARALLEL_MIN: int = 20_000
+
 
 def _grid_arrays(table: LithographicTable):
     grid = table.grid
@@ -37,10 +40,13 @@ def _grid_arrays(table: LithographicTable):
             grid.y_cells.astype(np.int64), np.ascontiguousarray(grid.y_nodes))
 
 
+_POLY_NAMES: tuple[str, ...] = Polynomial2D(3).param_names
+
+
 def _astropy_order(coeffs) -> list[float]:
     """Table A coefficients (w = 1..9) as ``Polynomial2D(3).parameters``."""
     by_name = dict(zip(TERM_PARAMETERS, map(float, coeffs), strict=True))
-    return [by_name.get(name, 0.0) for name in Polynomial2D(3).param_names]
+    return [by_name.get(name, 0.0) for name in _POLY_NAMES]
 
 
 def _affine(model) -> list[float]:
@@ -52,16 +58,28 @@ def _affine(model) -> list[float]:
 _IDENTITY = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
 
 
-def _forward_params(chain: CompoundModel) -> np.ndarray:
-    """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`) of a forward chain."""
-    names = chain.submodel_names
-    p = [chain["to_paper_x"].offset.value, chain["to_paper_y"].offset.value,
-         chain["centre_x"].offset.value, chain["centre_y"].offset.value,
-         chain["norm_x"].factor.value, chain["norm_y"].factor.value,
-         *chain["poly_x"].parameters, *chain["poly_y"].parameters]
-    p += _affine(chain["chip2_to_chip1"]) if "chip2_to_chip1" in names else _IDENTITY
-    p += _affine(chain["to_meta"])
-    return np.array(p, dtype=float)
+def _parameter_objects(chain: CompoundModel, names) -> list:
+    """The ``Parameter`` objects of the sub-models ``names`` of ``chain``, in order."""
+    objs = []
+    for name in names:
+        leaf = chain[name]
+        objs += [getattr(leaf, p) for p in leaf.param_names]
+    return objs
+
+
+def _values(objs) -> list[float]:
+    out: list[float] = []
+    for p in objs:
+        v = p.value
+        if np.ndim(v):
+            out += np.ravel(v).tolist()
+        else:
+            out.append(float(v))
+    return out
+
+
+_FORWARD_LEAVES = ("to_paper_x", "to_paper_y", "centre_x", "centre_y", "norm_x", "norm_y",
+                   "poly_x", "poly_y")
 
 
 class FusedChain(CompoundModel):
@@ -80,6 +98,8 @@ class FusedChain(CompoundModel):
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
         super().__init__(op, left, right, name=name)
         self.kind = kind
+        self._objs = None
+        self._grid_cache = None
 
     # -- parameters read off the live sub-models -------------------------------------
     def _table(self) -> LithographicTable:
@@ -89,27 +109,49 @@ class FusedChain(CompoundModel):
 
     def _kernel_args(self):
         table = self._table()
-        g = _grid_arrays(table)
-        tx = np.ascontiguousarray(table.table_x)
-        ty = np.ascontiguousarray(table.table_y)
-        return g, tx, ty, not table.is_zero
+        key = (table.grid, table.table_x, table.table_y)
+        cached = self._grid_cache
+        if cached is None or any(a is not b for a, b in zip(cached[0], key, strict=True)):
+            tx = np.ascontiguousarray(table.table_x)
+            ty = np.ascontiguousarray(table.table_y)
+            cached = (key, (_grid_arrays(table), tx, ty, not table.is_zero))
+            self._grid_cache = cached
+        return cached[1]
+
+    def _forward_params(self) -> np.ndarray:
+        """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`), read live."""
+        if self._objs is None:
+            names = self.submodel_names
+            self._objs = (_parameter_objects(self, _FORWARD_LEAVES),
+                          _parameter_objects(self, ["chip2_to_chip1"])
+                          if "chip2_to_chip1" in names else None,
+                          _parameter_objects(self, ["to_meta"]))
+        head, chip, meta = self._objs
+        p = _values(head) + (_values(chip) if chip is not None else _IDENTITY) + _values(meta)
+        return np.array(p)
 
     def _fused_forward(self, x, y, fill):
         g, tx, ty, has_table = self._kernel_args()
-        p = _forward_params(self)
+        p = self._forward_params()
         out_x, out_y = np.empty_like(x), np.empty_like(y)
-        bad = kernels.distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill)
+        kernel = (kernels.distortion_forward if x.size >= PARALLEL_MIN
+                  else kernels.distortion_forward_serial)
+        bad = kernel(p, g, tx, ty, has_table, x, y, out_x, out_y, fill)
         return out_x, out_y, bad
 
     def _inverse_params(self):
         inv: CorrectionInverse = self["correction_inverse"]
-        names = self.submodel_names
-        q = _affine(self["to_meta_inverse"])
-        q += (_affine(self["chip2_to_chip1_inverse"]) if "chip2_to_chip1_inverse" in names
-              else _IDENTITY)
+        if self._objs is None:
+            names = self.submodel_names
+            self._objs = (_parameter_objects(self, ["to_meta_inverse"]),
+                          _parameter_objects(self, ["chip2_to_chip1_inverse"])
+                          if "chip2_to_chip1_inverse" in names else None,
+                          _parameter_objects(self, ["from_paper_x", "from_paper_y"]))
+        meta, chip, shifts = self._objs
+        q = _values(meta) + (_values(chip) if chip is not None else _IDENTITY)
         (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
         # Forward layout for Newton: shifts (astropy -> paper), centres, norms, polynomials.
-        p = [-self["from_paper_x"].offset.value, -self["from_paper_y"].offset.value,
+        p = [-v for v in _values(shifts)] + [
              -cx, -cy, 1.0 / nx, 1.0 / ny, *_astropy_order(inv.a), *_astropy_order(inv.b),
              *_IDENTITY, *_IDENTITY]
         return np.array(q, dtype=float), np.array(p, dtype=float), inv
@@ -121,9 +163,10 @@ class FusedChain(CompoundModel):
         if has_table:
             reach = 1.5 * max(np.abs(tx).max(), np.abs(ty).max()) + 1e-9
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
-        bad = kernels.distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x,
-                                         out_y, fill, inv.tolerance, inv.max_iterations,
-                                         ZONE_SLACK, EDGE_SLACK)
+        kernel = (kernels.distortion_inverse if X.size >= PARALLEL_MIN
+                  else kernels.distortion_inverse_serial)
+        bad = kernel(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill,
+                     inv.tolerance, inv.max_iterations, ZONE_SLACK, EDGE_SLACK)
         return out_x, out_y, bad
 
     # -- evaluation -------------------------------------------------------------------

@@ -109,8 +109,7 @@ def _forward_point(p, g, tx, ty, has_table, x, y):
     return p[32] * x1 + p[33] * y1 + p[36], p[34] * x1 + p[35] * y1 + p[37]
 
 
-@njit(cache=True, parallel=True)
-def distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
+def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
     """Detector (astropy pixels) -> meta (paper). Returns the count of off-chip points.
 
     Off-chip or non-finite points get ``fill`` in both outputs.
@@ -232,9 +231,8 @@ def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_
     return x0 - p[0], y0 - p[1], on
 
 
-@njit(cache=True, parallel=True)
-def distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
-                       max_iter, zone_slack, edge_slack):
+def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
+                        max_iter, zone_slack, edge_slack):
     """Meta (paper) -> detector (astropy pixels). Returns the count of points with no
     preimage on the chip (they get ``fill``)."""
     n = X.size
@@ -255,3 +253,9 @@ def distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fi
             out_y[i] = fill
             bad[i] = True
     return bad.sum()
+
+
+distortion_forward = njit(cache=True, parallel=True)(_distortion_forward)
+distortion_forward_serial = njit(cache=True)(_distortion_forward)
+distortion_inverse = njit(cache=True, parallel=True)(_distortion_inverse)
+distortion_inverse_serial = njit(cache=True)(_distortion_inverse)
