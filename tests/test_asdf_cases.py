@@ -21,6 +21,7 @@ from gwcs import WCS
 from gwcs import coordinate_frames as cf
 
 import wfc3gwcs
+import wfc3gwcs.examples
 from wfc3gwcs.conventions import PLATE_SCALE_MAS
 from wfc3gwcs.distortion import correction_model
 from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
@@ -99,6 +100,11 @@ def solution_cases():
 def wcs_cases():
     cases = [("wcs-F606W-chip1", lambda: small_wcs("F606W", 1)),
              ("wcs-F336W-chip2", lambda: small_wcs("F336W", 2, tables=False))]
+    # The package's own WCS builder (wfc3gwcs.build_wcs, via examples.example_wcs).
+    example_wcs = getattr(wfc3gwcs.examples, "example_wcs", None)
+    if hasattr(wfc3gwcs, "build_wcs") and example_wcs is not None:
+        cases += [("build_wcs-F606W-chip1", lambda: example_wcs("F606W", 1)),
+                  ("build_wcs-F814W-chip2", lambda: example_wcs("F814W", 2))]
     return cases
 
 

@@ -171,3 +171,38 @@ def test_every_schema_file_is_packaged():
             ext.SCHEMA_URI_PREFIX)
         content = asdf.get_config().resource_manager[uri_prefix + rel.stem]
         assert content == (repo / rel).read_bytes()
+
+
+def test_distortion_model_is_stored_as_its_composable_chain(tmp_path):
+    """Whatever class distortion_model returns (a fused fast-path chain or a plain
+    CompoundModel), the file holds the standard compose tree and loads back as that class."""
+    from astropy.modeling import CompoundModel
+
+    model = wfc3gwcs.distortion_model("F555W", 2)
+    assert isinstance(model, CompoundModel)
+    manager = asdf.AsdfFile().extension_manager
+    assert manager.handles_type(type(model))
+    path = wfc3gwcs.save(model, tmp_path / "m.asdf")
+    with asdf.open(path, _force_raw_types=True) as af:
+        node = af.tree["model"]
+        assert node._tag.startswith("tag:stsci.edu:asdf/transform/compose-1.")
+        assert node["name"] == "wfc3uvis_f555w_chip2"
+        assert node["inverse"]._tag.startswith("tag:stsci.edu:asdf/transform/compose-1.")
+        assert node["inverse"]["name"] == "wfc3uvis_f555w_chip2_inverse"
+    loaded = wfc3gwcs.load(path)
+    assert type(loaded) is type(model)
+    assert type(loaded.inverse) is type(model.inverse)
+
+
+def test_only_chains_the_fast_path_reproduces_are_refused(tmp_path):
+    """A user's compound model keeps its class on loading, even under a chain's name."""
+    from astropy.modeling import CompoundModel
+    from astropy.modeling.models import Scale, Shift
+
+    for name in ("my_chain", "wfc3uvis_f606w_chip1", "wfc3uvis_f606w_chip1_inverse"):
+        model = Shift(1.0) & Scale(2.0)
+        model.name = name
+        path = wfc3gwcs.save(model, tmp_path / f"{name}.asdf")
+        loaded = wfc3gwcs.load(path)
+        assert type(loaded) is CompoundModel
+        assert loaded(3.0, 4.0) == (4.0, 8.0)

@@ -135,7 +135,8 @@ def test_raw_writer_round_trips_an_unbroken_tree(tmp_path):
 def test_inverse_with_wrong_coefficient_count_is_rejected(tmp_path):
     tree = raw_tree(example_model("F606W", 2, tables=True), tmp_path, "model")
     break_inverse_coefficients(tree)
-    with pytest.raises(FileFormatError, match=r"validation failed at .*inverse/a: .*is too short"):
+    too_short = r"validation failed at \S*/a: \[0\.0(, 0\.0){7}\] is too short"
+    with pytest.raises(FileFormatError, match=too_short):
         wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
 
 

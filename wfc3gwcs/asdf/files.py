@@ -192,4 +192,18 @@ def load(path: str | os.PathLike[str]) -> Any:
             f"{path}: expected exactly one of the keys {list(KEYS)} in the ASDF tree, found"
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
-    return tree[keys[0]]
+    return _refuse(tree[keys[0]])
+
+
+def _refuse(obj: Any) -> Any:
+    """Give chains of ``solution_model`` back their fused evaluation (see ``fused.py``)."""
+    from gwcs import WCS
+
+    from .fused import refuse_tree
+
+    if isinstance(obj, WCS):
+        for step in obj.pipeline:
+            if step.transform is not None:
+                step.transform = refuse_tree(step.transform)
+        return obj
+    return refuse_tree(obj)

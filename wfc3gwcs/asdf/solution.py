@@ -16,6 +16,7 @@ from asdf.extension import Converter
 
 from ._checks import check_finite_array
 from .extension import TAG_URI_PREFIX
+from .fused import plain
 
 __all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points"]
 
@@ -106,7 +107,8 @@ class SolutionConverter(Converter):
         )
         # The chain must be the one these numbers define: compare on sample points.
         x, y = sample_points()
-        expected = solution_model(solution, bounds_error=table.bounds_error)(x, y)
+        # (the composable chain: what the file stores, evaluated the same way)
+        expected = plain(solution_model(solution, bounds_error=table.bounds_error))(x, y)
         actual = model(x, y)
         for name, e, g in zip(("X", "Y"), expected, actual, strict=True):
             if not np.array_equal(e, g):
