@@ -8,6 +8,7 @@ everything inside the solution use the paper's (centre of pixel (1, 1) at (0.5, 
 from importlib.metadata import PackageNotFoundError, version
 
 from .asdf.files import load, save
+from .astrometry import align, crossmatch, pixel_area_map
 from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
@@ -29,12 +30,15 @@ __all__ = [
     "PointingFit",
     "Solution",
     "__version__",
+    "align",
     "build_wcs",
     "bundled_solution",
+    "crossmatch",
     "distortion_model",
     "fit_pointing",
     "fit_table",
     "load",
+    "pixel_area_map",
     "save",
     "solution_model",
     "wcs_from_exposure",
