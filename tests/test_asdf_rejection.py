@@ -11,6 +11,7 @@ import math
 import os
 
 import asdf
+import asdf.tagged
 import numpy as np
 import pytest
 from test_asdf_cases import write_raw
@@ -164,6 +165,29 @@ def test_solution_without_bibcode_is_rejected(tmp_path):
     del tree["solution"]["provenance"]["bibcode"]
     with pytest.raises(FileFormatError, match="'bibcode' is a required property"):
         wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
+
+
+@pytest.mark.parametrize("name", ["solution", "correction_inverse", "lithographic_table"])
+def test_any_future_tag_version_is_refused(name, tmp_path):
+    tree = raw_tree(example_solution_with_tables("F606W", 1), tmp_path, "solution")
+    node = find_tagged(tree, TAG + name + "-")
+    node._tag = node._tag.replace("-1.0.0", "-1.1.0")  # even a minor version is unknown
+    with pytest.raises(FileFormatError) as info:
+        wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
+    assert f"unsupported tag '{TAG}{name}-1.1.0'" in str(info.value)
+    assert f"{TAG}{name}-1.0.0" in str(info.value)  # what this version reads
+
+
+def test_other_warnings_are_passed_on(tmp_path):
+    """Warnings that are not conversion failures reach the caller, the object loads."""
+    tree = raw_tree(wfc3gwcs.bundled_solution("F606W", 1), tmp_path, "solution")
+    used = tree["history"]["extensions"]
+    extra = asdf.tagged.TaggedDict(dict(used[0]), used[0]._tag)
+    extra["extension_uri"] = "asdf://example.org/nothing/extensions/nothing-1.0.0"
+    used.append(extra)
+    path = write_raw(tmp_path / "w.asdf", tree)
+    with pytest.warns(asdf.exceptions.AsdfWarning, match="nothing-1.0.0"):
+        assert wfc3gwcs.load(path) == wfc3gwcs.bundled_solution("F606W", 1)
 
 
 def test_file_without_a_known_key_is_rejected(tmp_path):

@@ -124,6 +124,13 @@ def _unknown_tags(node: Any, found: list[str]) -> list[str]:
     return found
 
 
+def _unrecognised(caught: list[warnings.WarningMessage]) -> list[str]:
+    """Tags asdf warned it does not recognise (``"<tag> is not recognized, ..."``)."""
+    marker = " is not recognized"
+    return [str(w.message).split(marker)[0] for w in caught
+            if issubclass(w.category, AsdfConversionWarning) and marker in str(w.message)]
+
+
 def _supported_tags() -> list[str]:
     manager = asdf.AsdfFile().extension_manager
     return sorted(
@@ -179,13 +186,20 @@ def load(path: str | os.PathLike[str]) -> Any:
             raise FileFormatError(f"{path}: schema validation failed at {where}:"
                                   f" {exc.message}") from exc
         except (ValueError, TypeError, KeyError) as exc:
+            # A node with an unknown tag stays a raw dict, and its parent's converter
+            # then fails: name the unknown tag, the cause, rather than the symptom.
+            unknown = _unrecognised(caught)
+            if unknown:
+                raise FileFormatError(f"{path}: {_explain_tag(unknown[0])} ({exc})") from exc
             raise FileFormatError(f"{path}: {exc}") from exc
-    unknown = _unknown_tags(tree, [])
+    unknown = _unrecognised(caught) + _unknown_tags(tree, [])
     if unknown:
         raise FileFormatError(f"{path}: {_explain_tag(unknown[0])}")
     for w in caught:
         if issubclass(w.category, AsdfConversionWarning):
             raise FileFormatError(f"{path}: {w.message}")
+    for w in caught:  # anything else (e.g. a missing optional extension) is passed on
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     keys = [k for k in KEYS if k in tree]
     if len(keys) != 1:
         raise FileFormatError(
