@@ -11,6 +11,9 @@ Tags (``asdf://wfc3gwcs.org/wfc3gwcs/tags/<name>-1.0.0``):
 * ``lithographic_table``: :class:`~wfc3gwcs.models.LithographicTable`;
 * ``correction_inverse``: :class:`~wfc3gwcs.models.CorrectionInverse`;
 * ``solution``: :class:`~wfc3gwcs.solution.Solution` with its model chain and provenance.
+
+Every other piece keeps its standard tag; the fast path's ``FusedChain`` is stored as its
+composable chain and fused again on :func:`load` (see :mod:`wfc3gwcs.asdf.fused`).
 """
 
 from .extension import (
