@@ -42,6 +42,7 @@ __all__ = [
     "BASIS_POWERS",
     "compare_corrections",
     "evaluate_correction",
+    "fit_affine_grid",
     "fit_similarity_grid",
     "normalise_gauge",
     "poly_basis",
@@ -63,7 +64,18 @@ def poly_basis(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
     u = (np.ravel(x) - cx) / nx
     v = (np.ravel(y) - cy) / ny
-    return np.stack([u**i * v**j for i, j in BASIS_POWERS], axis=1)
+    out = np.empty((u.size, len(BASIS_POWERS)))
+    out[:, 0] = 1.0
+    out[:, 1] = u
+    out[:, 2] = v
+    np.multiply(u, u, out=out[:, 3])
+    np.multiply(u, v, out=out[:, 4])
+    np.multiply(v, v, out=out[:, 5])
+    np.multiply(out[:, 3], u, out=out[:, 6])
+    np.multiply(out[:, 3], v, out=out[:, 7])
+    np.multiply(out[:, 5], u, out=out[:, 8])
+    np.multiply(out[:, 5], v, out=out[:, 9])
+    return out
 
 
 def evaluate_correction(solution: Solution, x: np.ndarray, y: np.ndarray
@@ -163,8 +175,19 @@ def fit_similarity_grid(x: np.ndarray, y: np.ndarray, X: np.ndarray, Y: np.ndarr
     return np.array([tx, ty, p, q]), rx, ry
 
 
+def fit_affine_grid(x: np.ndarray, y: np.ndarray, X: np.ndarray, Y: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares affine map ``(x, y) -> (X, Y)``; return the 2x3 matrix and residuals."""
+    x, y, X, Y = (np.ravel(v).astype(float) for v in (x, y, X, Y))
+    design = np.stack([x - x.mean(), y - y.mean(), np.ones_like(x)], axis=1)
+    cx, *_ = np.linalg.lstsq(design, X, rcond=None)
+    cy, *_ = np.linalg.lstsq(design, Y, rcond=None)
+    return np.stack([cx, cy]), X - design @ cx, Y - design @ cy
+
+
 def compare_corrections(first: Solution | list[Solution], second: Solution | list[Solution],
-                        *, step: int = 32, meta: bool = False) -> dict[str, float]:
+                        *, step: int = 32, meta: bool = False,
+                        remove: str = "conformal") -> dict[str, float]:
     """Compare two solutions over the chip(s) after removing the best-fit conformal map.
 
     Parameters
@@ -178,6 +201,11 @@ def compare_corrections(first: Solution | list[Solution], second: Solution | lis
         remove one conformal map *per chip*; if True, compare the full meta-frame positions
         (with the chip[2]-to-chip[1] and meta linear terms) and remove *one* conformal map
         common to all chips.
+    remove : {"conformal", "affine"}
+        The map removed before comparing (per chip, or common with ``meta``): the 4-parameter
+        conformal map the self-calibration cannot constrain (default), or a general affine
+        map (6 parameters; e.g. to ignore skew that a solution keeps in its chip[2]-to-chip[1]
+        terms instead of its polynomial).
 
     Returns
     -------
@@ -187,6 +215,9 @@ def compare_corrections(first: Solution | list[Solution], second: Solution | lis
     """
     from ..distortion import chip_to_meta_model
 
+    if remove not in ("conformal", "affine"):
+        raise ValueError(f"remove must be 'conformal' or 'affine', got {remove!r}")
+    fitter = fit_similarity_grid if remove == "conformal" else fit_affine_grid
     firsts = [first] if isinstance(first, Solution) else list(first)
     seconds = [second] if isinstance(second, Solution) else list(second)
     if len(firsts) != len(seconds):
@@ -211,14 +242,14 @@ def compare_corrections(first: Solution | list[Solution], second: Solution | lis
         y1 = np.concatenate([p[1][0][1] for p in pos])
         x2 = np.concatenate([p[1][1][0] for p in pos])
         y2 = np.concatenate([p[1][1][1] for p in pos])
-        _, rx, ry = fit_similarity_grid(x2, y2, x1, y1)
+        _, rx, ry = fitter(x2, y2, x1, y1)
         chunks = np.cumsum([0] + [p[1][0][0].size for p in pos])
         per_chip = [(c, rx[chunks[i]:chunks[i + 1]], ry[chunks[i]:chunks[i + 1]])
                     for i, (c, _) in enumerate(pos)]
     else:
         per_chip = []
         for chip, ((x1, y1), (x2, y2)) in pos:
-            _, rx, ry = fit_similarity_grid(x2, y2, x1, y1)
+            _, rx, ry = fitter(x2, y2, x1, y1)
             per_chip.append((chip, rx, ry))
     allx = np.concatenate([r[1] for r in per_chip])
     ally = np.concatenate([r[2] for r in per_chip])

@@ -17,10 +17,15 @@ The iteration of Bellini, Anderson & Bedin (2011), after Anderson & King (2003):
    the table) -- the terms the conformal transformations make unconstrainable;
 6. repeat until the correction changes by less than ``tolerance`` over the chip.
 
+Each chip is calibrated on its own (Sect. 2): its own master frame, built from that chip's
+measurements only, so that the chips' solutions do not leak into each other before they are
+tied together.
+
 Then (both chips present) the chip[2]-to-chip[1] linear terms ``dx, dy, A, B, C, D``
-(Sect. 5.1): started from the average of the per-exposure chip[2]->chip[1] conformal maps,
-refined by fitting one conformal transformation per exposure to *both* chips (chip[2] through
-the current linear terms) and solving the 6 affine terms by least squares, a few times.
+(Sect. 5.1): starting from the initial solution's terms, one conformal transformation per
+exposure is fitted to *both* chips (chip[2] through the current linear terms) into a common
+master frame, and the 6 affine terms are solved by least squares from the chip[2] stars, a few
+times. Every exposure overlaps others on both chips, which is what ties chip[2] to chip[1].
 Optionally ``SCALE`` relative to a reference filter's master frame (Sect. 5.2).
 
 Table node values. The paper assigns each cell's clipped median to its grid point; where the
@@ -314,23 +319,6 @@ def _apply_inverse(params, X, Y):
     return (p * u + q * v) / det, (-q * u + p * v) / det
 
 
-def _compose(first, second):
-    """Parameters of ``first o second`` (apply ``second`` then ``first``)."""
-    _, _, p1, q1 = first
-    t2x, t2y, p2, q2 = second
-    p = p1 * p2 - q1 * q2
-    q = p1 * q2 + q1 * p2
-    tx, ty = _apply(first, t2x, t2y)
-    return np.array([tx, ty, p, q])
-
-
-def _invert(params):
-    tx, ty, p, q = params
-    det = p * p + q * q
-    pi, qi = p / det, -q / det
-    return np.array([-(pi * tx - qi * ty), -(qi * tx + pi * ty), pi, qi])
-
-
 def _robust_fit(x, y, X, Y, use, min_stars: int, floor: float = 0.01):
     """Conformal fit with 3 rounds of clipping at max(4 robust sigma, 4 floor)."""
     ok = use & np.isfinite(X) & np.isfinite(Y)
@@ -446,12 +434,13 @@ def _correct_task(x, y, chip, solutions, joint_linear):
     return xc, yc, f1x, f1y
 
 
-def _solve_frames(fx, fy, group, star, w, n_groups, n_stars, g0, min_measurements):
+def _solve_frames(fx, fy, group, star, w, n_groups, n_stars, g0s, min_measurements):
     """Exact least-squares conformal transformations and master positions.
 
     Minimises ``sum_i w_i |T_g(i)(f_i) - M_s(i)|^2`` over the 4 parameters of every group's
-    conformal map ``T_g`` and the master positions ``M_s``, with ``T_g0`` the identity (the
-    master frame is group ``g0``'s frame). The master positions are eliminated analytically
+    conformal map ``T_g`` and the master positions ``M_s``, with ``T_g`` the identity for
+    each reference group in ``g0s`` (one per independent sub-problem: the master frame is
+    that group's frame). The master positions are eliminated analytically
     (they are weighted means), leaving a dense ``4 (G - 1)`` normal system. Returns
     ``(params (G, 4), MX, MY, n_used_per_star)``; stars with fewer than
     ``min_measurements`` weighted measurements get NaN.
@@ -480,8 +469,9 @@ def _solve_frames(fx, fy, group, star, w, n_groups, n_stars, g0, min_measurement
         sj = agg @ j
         normal += (j.T @ wd @ j).toarray() - (sj.T @ inv_w @ sj).toarray()
     keep = np.ones(4 * n_groups, dtype=bool)
-    keep[4 * g0:4 * g0 + 4] = False
-    theta0 = np.array([0.0, 0.0, 1.0, 0.0])
+    for g0 in g0s:
+        keep[4 * g0:4 * g0 + 4] = False
+    theta0 = np.tile([0.0, 0.0, 1.0, 0.0], len(g0s))
     rhs = -normal[np.ix_(keep, ~keep)] @ theta0
     sub = normal[np.ix_(keep, keep)]
     # Groups without usable stars have zero rows: pin them (they get NaN below).
@@ -727,30 +717,34 @@ def self_calibrate(
         results = mapper(_correct_task, args)
         xc, yc, f1x, f1y = (np.concatenate([r[k] for r in results]) for k in range(4))
         if joint is None:
+            # Each chip on its own (Sect. 2): its own master frame, keyed by (star, chip).
             fx, fy, group, n_groups = xc, yc, data.exp * 2 + (data.chip - 1), 2 * data.n_exp
-            g0 = int(group[0])
+            key, n_keys = data.star * 2 + (data.chip - 1), 2 * data.n_stars
+            g0s = sorted({int(group[np.argmax(data.chip == c)]) for c in chips})
         else:
             fx, fy, group, n_groups = f1x, f1y, data.exp.astype(np.int64), data.n_exp
-            g0 = int(data.exp[0])
+            key, n_keys = data.star, data.n_stars
+            g0s = [int(data.exp[0])]
         w = np.ones(fx.size)
         threshold = frame_state["threshold"]
         for _ in range(2 if threshold is None else 1):
             if threshold is not None:
                 w = use.astype(float)
             params, master_x, master_y, _ = _solve_frames(
-                fx, fy, group, data.star, w, n_groups, data.n_stars, g0, min_measurements)
+                fx, fy, group, key, w, n_groups, n_keys, g0s, min_measurements)
             X, Y = _apply(params[group].T, fx, fy)
-            r = np.maximum(np.abs(X - master_x[data.star]), np.abs(Y - master_y[data.star]))
+            r = np.maximum(np.abs(X - master_x[key]), np.abs(Y - master_y[key]))
             thr = 5 * 1.4826 * np.nanmedian(r) if threshold is None else threshold
             with np.errstate(invalid="ignore"):
                 use = r < np.maximum(thr, clip_floor)
             threshold = thr
         with np.errstate(invalid="ignore"):
-            r = np.maximum(np.abs(X - master_x[data.star]), np.abs(Y - master_y[data.star]))
+            r = np.maximum(np.abs(X - master_x[key]), np.abs(Y - master_y[key]))
             use = r < np.maximum(threshold, clip_floor)
-        px, py = _apply_inverse(params[group].T, master_x[data.star], master_y[data.star])
+        px, py = _apply_inverse(params[group].T, master_x[key], master_y[key])
         cols = {"xc": xc, "yc": yc, "f1x": f1x, "f1y": f1y, "Xt": X, "Yt": Y,
-                "px": px, "py": py}
+                "px": px, "py": py, "MX": master_x[key], "MY": master_y[key],
+                "key": key, "n_keys": n_keys}
         per_exp = []
         for e in range(data.n_exp):
             if joint is None:
@@ -839,15 +833,9 @@ def self_calibrate(
     scale, DX, DY = lin0.scale, lin0.DX, lin0.DY
     joint = None
     if chips == [1, 2]:
-        cols, params = run_tasks(None)
-        per_exp = [_compose(_invert(p[1]), p[2]) for p in params
-                   if p.get(1) is not None and p.get(2) is not None]
-        if not per_exp:
-            raise DegeneracyError("no exposure has both chips registered: cannot tie chip[2] "
-                                  "to chip[1]")
-        mean = np.mean(per_exp, axis=0)
-        tx_, ty_, p_, q_ = mean
-        joint = np.array([[p_, -q_, tx_], [q_, p_, ty_]])
+        # Start from the initial chip[2]-to-chip[1] terms; each iteration fits one conformal
+        # map per exposure to both chips and the 6 affine terms by least squares.
+        joint = _affine_from_linear_terms(solutions[2].linear)
         for it in range(1, linear_iterations + 1):
             t0 = time.perf_counter()
             cols, params = run_tasks(joint)
@@ -890,8 +878,8 @@ def self_calibrate(
     rx, ry = cols["px"] - cols[key_x], cols["py"] - cols[key_y]
     finite = np.isfinite(rx) & np.isfinite(ry)
     sigma_bins, bin_index, bin_n = _sigma_by_bin(rx, ry, data.mag, finite, edges)
-    kept = use & finite & np.isfinite(master_x[data.star])
-    n_master = np.bincount(data.star[kept], minlength=data.n_stars)
+    kept = use & finite & np.isfinite(cols["MX"])
+    n_master = np.bincount(cols["key"][kept], minlength=cols["n_keys"])
 
     if reference is not None:
         scale = _reference_scale(data, cols, key_x, key_y, reference, lin, chips, min_stars)
@@ -919,14 +907,17 @@ def self_calibrate(
                          float(np.hypot(prm[2], prm[3]))))
     transforms = Table(rows=rows, names=("exposure", "chip", "tx", "ty", "p", "q",
                                          "rotation", "scale"))
-    good_star = n_master >= min_measurements
-    master = Table({"star": data.star_ids[good_star], "X": master_x[good_star],
-                    "Y": master_y[good_star], "n": n_master[good_star]})
+    good_key = np.nonzero(n_master >= min_measurements)[0]
+    key_star = good_key if joint is not None else good_key // 2
+    master = Table({"star": data.star_ids[key_star], "X": master_x[good_key],
+                    "Y": master_y[good_key], "n": n_master[good_key]})
+    if joint is None:
+        master["chip"] = (good_key % 2 + 1).astype(np.int8)
     residuals = Table({
         "exposure": np.asarray(data.names)[data.exp], "star": data.star_ids[data.star],
         "chip": data.chip, "x": data.x, "y": data.y, "mag": data.mag,
-        "rx": cols["Xt"] - master_x[data.star], "ry": cols["Yt"] - master_y[data.star],
-        "n": n_master[data.star], "used": kept})
+        "rx": cols["Xt"] - cols["MX"], "ry": cols["Yt"] - cols["MY"],
+        "n": n_master[cols["key"]], "used": kept})
     sbm = Table({"mag_lo": edges[:-1], "mag_hi": edges[1:], "sigma": sigma_bins,
                  "n": bin_n})
     log.info("self-calibration %s done in %.1f s (%s)", filt, time.perf_counter() - t_start,
@@ -937,7 +928,11 @@ def self_calibrate(
 
 
 def _register(data: _Data, solutions: dict[int, Solution], min_stars: int):
-    """Chain every exposure/chip into the corrected frame of the first exposure's chip[1]."""
+    """Chain each chip's exposures into the corrected frame of its first exposure.
+
+    Checks that every exposure shares enough stars with the others (on the same chip) and
+    gives first transformations for the geometry checks.
+    """
     xc = np.empty_like(data.x)
     yc = np.empty_like(data.y)
     for c, sol in solutions.items():
@@ -953,18 +948,23 @@ def _register(data: _Data, solutions: dict[int, Solution], min_stars: int):
             rows[(e, c)] = idx
     if not rows:
         raise ValueError("no measurements")
-    mx = np.full(data.n_stars, np.nan)
-    my = np.full(data.n_stars, np.nan)
-    first = next(iter(rows))
-    idx = rows[first]
-    mx[data.star[idx]], my[data.star[idx]] = xc[idx], yc[idx]
-    transforms = {first: np.array([0.0, 0.0, 1.0, 0.0])}
-    pending = [g for g in rows if g != first]
+    key = data.star * 2 + (data.chip - 1)  # each chip on its own
+    mx = np.full(2 * data.n_stars, np.nan)
+    my = np.full(2 * data.n_stars, np.nan)
+    transforms = {}
+    for chip in sorted(solutions):
+        first = next((g for g in rows if g[1] == chip), None)
+        if first is None:
+            continue
+        idx = rows[first]
+        mx[key[idx]], my[key[idx]] = xc[idx], yc[idx]
+        transforms[first] = np.array([0.0, 0.0, 1.0, 0.0])
+    pending = [g for g in rows if g not in transforms]
     while pending:
         progress = False
         for g in list(pending):
             idx = rows[g]
-            st = data.star[idx]
+            st = key[idx]
             have = np.isfinite(mx[st])
             if have.sum() < min_stars:
                 continue

@@ -140,7 +140,9 @@ def synthetic_table(chip: int, amplitude: float = 0.02, seed: int = 0
     grid = LithographicGrid.for_chip(chip)
     rng = np.random.default_rng([seed, chip])
     gy, gx = np.meshgrid(grid.y_nodes, grid.x_nodes, indexing="ij")
-    zx, zy = grid.zone("x", gx), grid.zone("y", gy)
+    # Zone of each grid point by index: the two points on a line belong to different zones.
+    zy, zx = np.meshgrid(np.repeat(np.arange(grid.y_cells.size), grid.y_cells),
+                         np.repeat(np.arange(grid.x_cells.size), grid.x_cells), indexing="ij")
     nzx, nzy = grid.x_edges.size - 1, grid.y_edges.size - 1
     tables = []
     for _ in range(2):
