@@ -64,11 +64,11 @@ def get_resource_mappings() -> list[DirectoryResourceMapping]:
 
 def get_extensions() -> list[ManifestExtension]:
     """Return the wfc3gwcs extensions (``asdf.extensions`` entry point)."""
-    from .fused import FusedChainConverter
+    from .fused import FastWCSConverter, FusedChainConverter
     from .inverse import CorrectionInverseConverter
     from .lithographic import LithographicTableConverter
     from .solution import SolutionConverter
 
     converters = [LithographicTableConverter(), CorrectionInverseConverter(),
-                  SolutionConverter(), FusedChainConverter()]
+                  SolutionConverter(), FusedChainConverter(), FastWCSConverter()]
     return [ManifestExtension.from_uri(MANIFEST_URI, converters=converters)]

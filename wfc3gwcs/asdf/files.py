@@ -213,11 +213,8 @@ def _refuse(obj: Any) -> Any:
     """Give chains of ``solution_model`` back their fused evaluation (see ``fused.py``)."""
     from gwcs import WCS
 
-    from .fused import refuse_tree
+    from .fused import refuse_tree, refuse_wcs
 
     if isinstance(obj, WCS):
-        for step in obj.pipeline:
-            if step.transform is not None:
-                step.transform = refuse_tree(step.transform)
-        return obj
+        return refuse_wcs(obj)
     return refuse_tree(obj)

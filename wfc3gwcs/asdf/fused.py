@@ -1,4 +1,4 @@
-"""Writing :class:`~wfc3gwcs.fast.FusedChain` models: the composable chain is what is stored.
+"""Writing fast-path objects: the composable chain (and the plain WCS) is what is stored.
 
 A ``FusedChain`` is an astropy ``CompoundModel`` that evaluates with a compiled kernel. ASDF
 stores its composable chain with the standard transform tags (``compose``, ``shift``,
@@ -11,6 +11,11 @@ On reading, :func:`refuse` turns a chain built by :func:`wfc3gwcs.solution_model
 (recognised by its name ``wfc3uvis_<filter>_chip<n>``, or ``..._inverse`` for its
 inverse, wherever it sits in a tree) back into a ``FusedChain``, so a loaded model is again what
 ``distortion_model`` returns and evaluates bit-identically to the saved one.
+
+The same holds for :class:`~wfc3gwcs.wcs.fastwcs.FastWCS` (a ``gwcs.WCS`` evaluated by one
+kernel per direction): it is written as a plain ``gwcs.WCS`` (gwcs's own tag) and
+:func:`refuse_wcs` makes it a ``FastWCS`` again on reading when its pipeline is the one
+:func:`wfc3gwcs.build_wcs` makes.
 """
 
 from __future__ import annotations
@@ -20,7 +25,15 @@ from typing import Any
 
 from asdf.extension import Converter
 
-__all__ = ["CHAIN_NAME", "FusedChainConverter", "plain", "refuse", "refuse_tree"]
+__all__ = [
+    "CHAIN_NAME",
+    "FastWCSConverter",
+    "FusedChainConverter",
+    "plain",
+    "refuse",
+    "refuse_tree",
+    "refuse_wcs",
+]
 
 #: Name that :func:`wfc3gwcs.solution_model` gives its chain.
 CHAIN_NAME = re.compile(r"wfc3uvis_[a-z0-9]+_chip[12]")
@@ -144,3 +157,43 @@ def refuse_tree(model):
         if new is not model or inverse is not model._user_inverse:
             new.inverse = inverse
     return new
+
+
+class FastWCSConverter(Converter):
+    """Write a ``FastWCS`` as the plain ``gwcs.WCS`` of the same steps (gwcs's tag)."""
+
+    tags: tuple[str, ...] = ()
+    types = ("wfc3gwcs.wcs.fastwcs.FastWCS",)
+
+    def select_tag(self, obj, tags, ctx) -> None:
+        return None
+
+    def to_yaml_tree(self, obj, tag, ctx) -> Any:
+        from gwcs import WCS
+
+        plain_wcs = WCS(list(obj.pipeline), name=obj.name)
+        plain_wcs.pixel_shape = obj.pixel_shape
+        return plain_wcs
+
+    def from_yaml_tree(self, node, tag, ctx):  # pragma: no cover - never has a tag
+        raise NotImplementedError("FastWCS has no tag of its own")
+
+
+def refuse_wcs(wcs):
+    """Fuse the step transforms of a loaded ``gwcs.WCS`` (:func:`refuse_tree`) and, if its
+    pipeline is the one :func:`wfc3gwcs.build_wcs` makes, return it as a ``FastWCS``."""
+    from gwcs import WCS
+
+    for step in wcs.pipeline:
+        if step.transform is not None:
+            step.transform = refuse_tree(step.transform)
+    if type(wcs) is not WCS:
+        return wcs
+    try:
+        from ..wcs.fastwcs import FastWCS
+    except ImportError:  # pragma: no cover - a wfc3gwcs without the fast WCS
+        return wcs
+    fast = FastWCS(list(wcs.pipeline), name=wcs.name)
+    fast.pixel_shape = wcs.pixel_shape
+    plan = getattr(fast, "_fast_plan", None)
+    return fast if plan is not None and plan() is not None else wcs
