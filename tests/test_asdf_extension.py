@@ -206,3 +206,24 @@ def test_only_chains_the_fast_path_reproduces_are_refused(tmp_path):
         loaded = wfc3gwcs.load(path)
         assert type(loaded) is CompoundModel
         assert loaded(3.0, 4.0) == (4.0, 8.0)
+
+
+def test_build_wcs_is_stored_as_a_plain_gwcs_wcs(tmp_path):
+    """Whatever WCS class build_wcs returns, the file holds gwcs's own wcs tag (readable by
+    gwcs alone) and loads back as that class; a hand-built WCS stays a gwcs.WCS."""
+    from gwcs import WCS
+    from test_asdf_cases import small_wcs
+
+    from wfc3gwcs.examples import example_wcs
+
+    wcs = example_wcs("F606W", 2)
+    assert isinstance(wcs, WCS)
+    assert asdf.AsdfFile().extension_manager.handles_type(type(wcs))
+    path = wfc3gwcs.save(wcs, tmp_path / "w.asdf")
+    with asdf.open(path, _force_raw_types=True) as af:
+        assert af.tree["wcs"]._tag.startswith("tag:stsci.edu:gwcs/wcs-")
+    loaded = wfc3gwcs.load(path)
+    assert type(loaded) is type(wcs)
+    assert loaded.pixel_shape == wcs.pixel_shape and loaded.name == wcs.name
+    path = wfc3gwcs.save(small_wcs(), tmp_path / "small.asdf")
+    assert type(wfc3gwcs.load(path)) is WCS
