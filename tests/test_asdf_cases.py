@@ -200,9 +200,8 @@ def assert_same_model(expected: Model, actual: Model, where: str = "model") -> N
     assert_bit_identical(out_e, out_a, f"{where} forward")
     assert has_inverse(actual) == has_inverse(expected), where
     if has_inverse(expected):
-        # Inverse on the images of the regular grid (points exactly on a lithographic
-        # line are left out: there the forward map jumps and the inverse may refuse).
-        images = expected(*sample_inputs(expected, lines=False))
+        # Inverse on the images of the whole grid, lithographic lines and edges included.
+        images = out_e
         assert_bit_identical(expected.inverse(*images), actual.inverse(*images),
                              f"{where} inverse")
 
