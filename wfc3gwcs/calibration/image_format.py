@@ -89,7 +89,7 @@ def _header(solution: Solution, coordinate: str) -> fits.Header:
 
 
 def export_gc_images(solution: Solution | list[Solution], directory: str | os.PathLike, *,
-                     overwrite: bool = False, block_rows: int = 128) -> list[Path]:
+                     overwrite: bool = False, block_rows: int = 32) -> list[Path]:
     """Write the image format of ``solution`` (one or several chips) into ``directory``.
 
     Parameters
@@ -101,7 +101,8 @@ def export_gc_images(solution: Solution | list[Solution], directory: str | os.Pa
     overwrite : bool
         Replace existing files.
     block_rows : int
-        Rows evaluated and written at a time (memory: ~40 bytes x 4096 x ``block_rows``).
+        Rows evaluated and written at a time (peak memory ~ 300 bytes x 4096 x
+        ``block_rows``, i.e. ~40 MB by default, well under one full-chip float64 array).
 
     Returns
     -------
@@ -236,7 +237,7 @@ def _block(grid, xdata, ydata, j0, j1, xs):
 
 
 def import_gc_images(x_image: Any, y_image: Any, chip: int, filter: str, *,
-                     linear: LinearTerms | None = None, block_rows: int = 64
+                     linear: LinearTerms | None = None, block_rows: int = 32
                      ) -> ImportedSolution:
     """Fit a solution to a pair of image-format files (Sect. 6) by linear least squares.
 

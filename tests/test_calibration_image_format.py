@@ -1,0 +1,127 @@
+"""The Sect. 6 image format: export, import, round trip, bounded memory, bad inputs."""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+from astropy.io import fits
+
+import wfc3gwcs
+from wfc3gwcs.calibration import compare_corrections, truth_solutions
+from wfc3gwcs.calibration.image_format import (
+    export_gc_images,
+    gc_image_name,
+    import_gc_images,
+)
+from wfc3gwcs.examples import example_solution_with_tables
+
+FULL_CHIP_FLOAT64 = 4096 * 2051 * 8
+
+
+@pytest.fixture(scope="module")
+def truth():
+    # Canonical gauge (tables orthogonal to the polynomial terms), jumps at the lines.
+    return truth_solutions("F606W", 0.02, seed=5)
+
+
+@pytest.fixture(scope="module")
+def exported(truth, tmp_path_factory):
+    directory = tmp_path_factory.mktemp("gc")
+    tracemalloc.start()
+    paths = export_gc_images([truth[1], truth[2]], directory)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return paths, peak
+
+
+@pytest.fixture(scope="module")
+def imported(exported):
+    paths, _ = exported
+    out = {}
+    for chip, (px, py) in zip((1, 2), (paths[:2], paths[2:]), strict=True):
+        tracemalloc.start()
+        out[chip] = import_gc_images(px, py, chip, "f606w")
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out[chip, "peak"] = peak
+    return out
+
+
+def test_files_names_and_headers(exported, truth):
+    paths, _ = exported
+    assert [p.name for p in paths] == [
+        "gc_wfc3uvis_f606w_chip1x.fits", "gc_wfc3uvis_f606w_chip1y.fits",
+        "gc_wfc3uvis_f606w_chip2x.fits", "gc_wfc3uvis_f606w_chip2y.fits"]
+    with fits.open(paths[2]) as hdul:
+        hdr, data = hdul[0].header, hdul[0].data
+        assert data.shape == (2051, 4096) and data.dtype == np.dtype(">f4")
+        assert hdr["FILTER"] == "F606W" and hdr["CHIP"] == 2 and hdr["CCDCHIP"] == 1
+        assert hdr["COORD"] == "X" and hdr["CONVENT"] == "paper"
+        assert hdr["TABORIG"] == "fitted"
+        assert hdr["LIN_DY"] == pytest.approx(truth[2].linear.dy)
+        # Pixel [j, i] holds the meta X of the pixel centre: the model's value at astropy
+        # (i, j) = paper (i + 0.5, j + 0.5).
+        model = wfc3gwcs.distortion_model("F606W", 2, solution=truth[2])
+        i, j = np.array([0, 2048, 4095, 1373]), np.array([0, 1024, 2050, 1139])
+        X, _ = model(i.astype(float), j.astype(float))
+        np.testing.assert_allclose(data[j, i], X, atol=5e-4)  # float32 spacing 4.9e-4
+    assert gc_image_name("F850LP", 1, "Y") == "gc_wfc3uvis_f850lp_chip1y.fits"
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_round_trip_reproduces_every_table_value(imported, truth, chip):
+    res = imported[chip]
+    sol = res.solution
+    assert sol.table_origin == "imported"
+    for name in ("table_x", "table_y"):
+        err = np.abs(getattr(sol, name) - getattr(truth[chip], name)).max()
+        assert err <= 1e-4, (name, err)
+    np.testing.assert_allclose(sol.a, truth[chip].a, atol=1e-5)
+    np.testing.assert_allclose(sol.b, truth[chip].b, atol=1e-5)
+    for name in ("dx", "dy", "A", "B", "C", "D", "scale", "DX", "DY"):
+        assert getattr(sol.linear, name) == pytest.approx(getattr(truth[chip].linear, name),
+                                                          abs=1e-6)
+    # Residuals are the float32 rounding of the stored values (spacing <= 4.9e-4 px).
+    assert res.rms_x < 2e-4 and res.rms_y < 2e-4
+    assert res.max_x < 3e-4 and res.max_y < 3e-4
+    assert res.n_pixels == 4096 * 2051
+
+
+def test_memory_stays_bounded(exported, imported):
+    _, export_peak = exported
+    assert export_peak < FULL_CHIP_FLOAT64
+    for chip in (1, 2):
+        assert imported[chip, "peak"] < 2 * FULL_CHIP_FLOAT64
+
+
+def test_arrays_and_solution_not_in_canonical_gauge(tmp_path):
+    # Random tables (with polynomial content), read back as plain arrays (no header: the
+    # linear terms default to the bundled Table 3 values, which this solution has). The
+    # import returns the same map, with the tables' polynomial part moved into the
+    # polynomial.
+    sol = example_solution_with_tables("F606W", 1, seed=3)
+    px, py = export_gc_images(sol, tmp_path)
+    res = import_gc_images(fits.getdata(px), fits.getdata(py), 1, "F606W")
+    diff = compare_corrections([sol], [res.solution], step=8, meta=True)
+    # Not exact: the tables' cubic part, once moved into the polynomial, is no longer sampled
+    # bilinearly between grid points; that costs up to ~2e-4 px locally (measured 1.9e-4).
+    assert max(diff["rms_x"], diff["rms_y"]) < 2e-5, diff
+    assert max(diff["max_x"], diff["max_y"]) < 5e-4, diff
+    assert res.rms_x < 2e-4 and res.rms_y < 2e-4
+    assert res.solution.linear == sol.linear or all(
+        getattr(res.solution.linear, n) == pytest.approx(getattr(sol.linear, n), abs=1e-5)
+        for n in ("dx", "dy", "A", "B", "C", "D", "scale"))
+
+
+def test_bad_inputs(exported):
+    paths, _ = exported
+    with pytest.raises(ValueError, match="filter F606W, not F814W"):
+        import_gc_images(paths[0], paths[1], 1, "F814W")
+    with pytest.raises(ValueError, match="chip 1, not 2"):
+        import_gc_images(paths[0], paths[1], 2, "F606W")
+    with pytest.raises(ValueError, match="holds coordinate Y"):
+        import_gc_images(paths[1], paths[0], 1, "F606W")
+    with pytest.raises(ValueError, match="4096 x 2051"):
+        import_gc_images(np.zeros((10, 10)), np.zeros((10, 10)), 1, "F606W")
+    with pytest.raises(FileExistsError):
+        export_gc_images(wfc3gwcs.bundled_solution("F606W", 1), paths[0].parent)
