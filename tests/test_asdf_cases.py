@@ -6,6 +6,7 @@ from pathlib import Path
 
 import astropy.units as u
 import numpy as np
+import pytest
 import yaml
 from asdf import yamlutil
 from astropy.coordinates import ICRS
@@ -117,14 +118,21 @@ def _grid(xr, yr, nx=47, ny=29, extra_x=(), extra_y=()):
     return np.meshgrid(xs, ys)
 
 
-def sample_inputs(model: Model, lines: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def _within(values, lo: float, hi: float) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    return values[(values >= lo) & (values <= hi)]
+
+
+def sample_inputs(model: Model, lines: bool = True, margin: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """A grid of inputs valid for ``model``, in its own pixel convention.
 
     Chains with a bounding box: over the box (astropy pixels), plus the lithographic
     lines (paper x = 2048.5 +/- 675 k, y = 911 or 1140). A table: over its grid's domain
     (paper convention), plus every node and zone edge. A CorrectionInverse: the forward
     correction of a raw grid (paper convention), i.e. corrected positions whose preimage
-    is on the chip. ``lines=False`` gives the regular grid only.
+    is on the chip. ``lines=False`` gives the regular grid only; ``margin`` (pixels)
+    shrinks the domain on every side.
     """
     x_lines, y_lines = np.array(X_LINES), np.array(list(Y_LINE.values()))
     if isinstance(model, LithographicTable):
@@ -141,6 +149,9 @@ def sample_inputs(model: Model, lines: bool = True) -> tuple[np.ndarray, np.ndar
         extra = (x_lines[(x_lines >= x0) & (x_lines <= x1)], y_lines - 0.5)
     if not lines:
         extra = ((), ())
+    (x0, x1), (y0, y1) = domain
+    domain = ((x0 + margin, x1 - margin), (y0 + margin, y1 - margin))
+    extra = tuple(_within(e, lo, hi) for e, (lo, hi) in zip(extra, domain, strict=True))
     x, y = _grid(*domain, extra_x=extra[0], extra_y=extra[1])
     if isinstance(model, CorrectionInverse):
         forward = Identity(2) + normalised_polynomial(model.a, model.b) + model.table
@@ -201,9 +212,19 @@ def assert_same_model(expected: Model, actual: Model, where: str = "model") -> N
     assert has_inverse(actual) == has_inverse(expected), where
     if has_inverse(expected):
         # Inverse on the images of the whole grid, lithographic lines and edges included.
+        # If the original refuses some of them (e.g. a sky round trip putting an edge
+        # pixel's preimage a rounding error off the chip), the re-read model must refuse
+        # them with the same message, and agree on the images of points 1 px inside.
         images = out_e
-        assert_bit_identical(expected.inverse(*images), actual.inverse(*images),
-                             f"{where} inverse")
+        try:
+            inverse_e = expected.inverse(*images)
+        except ValueError as exc:
+            with pytest.raises(ValueError) as info:
+                actual.inverse(*images)
+            assert str(info.value) == str(exc), where
+            images = expected(*sample_inputs(expected, margin=1.0))
+            inverse_e = expected.inverse(*images)
+        assert_bit_identical(inverse_e, actual.inverse(*images), f"{where} inverse")
 
 
 # --- writing invalid files (for the rejection tests) ---------------------------------
