@@ -3,7 +3,8 @@
 Each kernel does, point by point and in one pass, what the composable chain of
 :mod:`wfc3gwcs.distortion` does with one numpy array per step. They take plain float64
 arrays and parameter vectors (see :mod:`wfc3gwcs.fast.fused` for how these are read off the
-chain's models) and run in parallel over points.
+chain's models) and run in parallel over points. ``has_table`` is compiled in as a literal
+(``numba.literally``), so the zero-table case carries no table code.
 
 Parameter vector ``p`` of the forward chain (all positions in pixels):
 
@@ -26,7 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import literally, njit, prange
 
 N_PARAMS = 38
 
@@ -114,6 +115,7 @@ def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
 
     Off-chip or non-finite points get ``fill`` in both outputs.
     """
+    literally(has_table)
     xedges, yedges = g[0], g[4]
     x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
     y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
@@ -235,6 +237,7 @@ def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, f
                         max_iter, zone_slack, edge_slack):
     """Meta (paper) -> detector (astropy pixels). Returns the count of points with no
     preimage on the chip (they get ``fill``)."""
+    literally(has_table)
     n = X.size
     bad = np.zeros(n, dtype=np.bool_)
     for i in prange(n):
@@ -259,3 +262,160 @@ distortion_forward = njit(cache=True, parallel=True)(_distortion_forward)
 distortion_forward_serial = njit(cache=True)(_distortion_forward)
 distortion_inverse = njit(cache=True, parallel=True)(_distortion_inverse)
 distortion_inverse_serial = njit(cache=True)(_distortion_inverse)
+
+
+# -- tangent plane <-> sky ---------------------------------------------------------------
+#
+# Sky parameter vector ``s`` (see ``sky_params``): the two arcsec -> deg scales (x, y),
+# then the celestial longitude and latitude of the tangent point and the native longitude
+# of the celestial pole, all three in radians, then sin and cos of that latitude. Gnomonic
+# (TAN) projection with the native <-> celestial rotation of Calabretta & Greisen (2002);
+# with the usual native pole longitude of 180 deg this is the classic gnomonic
+# (de)projection in standard coordinates (xi, eta), which needs fewer transcendentals.
+
+_D2R = math.pi / 180.0
+
+
+def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
+               lon_pole: float) -> np.ndarray:
+    """Sky parameter vector from the arcsec -> deg scales and the rotation's angles (deg)."""
+    lat_r = math.radians(lat)
+    return np.array([scale_x, scale_y, math.radians(lon), lat_r, math.radians(lon_pole),
+                     math.sin(lat_r), math.cos(lat_r)])
+_R0 = 180.0 / math.pi
+
+
+@njit(cache=True, inline="always")
+def _wrap360(a):
+    # a in (-360, 720): bring it into [0, 360) without fmod.
+    if a < 0.0:
+        a += 360.0
+    elif a >= 360.0:
+        a -= 360.0
+    return a
+
+
+@njit(cache=True, inline="always")
+def _tan_to_sky(s, xi, eta):
+    x = xi * s[0] * _D2R
+    y = eta * s[1] * _D2R
+    ap, pp = s[2], s[4]
+    sd, cd = s[5], s[6]
+    if pp == math.pi:
+        den = cd - y * sd
+        alpha = _wrap360(math.degrees(ap + math.atan2(x, den)))
+        delta = math.degrees(math.atan2(sd + y * cd, math.hypot(x, den)))
+        return alpha, delta
+    phi = math.atan2(x, -y)
+    theta = math.atan2(1.0, math.hypot(x, y))
+    dphi = phi - pp
+    st, ct = math.sin(theta), math.cos(theta)
+    cdp = math.cos(dphi)
+    u = -ct * math.sin(dphi)
+    v = st * cd - ct * sd * cdp
+    w = st * sd + ct * cd * cdp
+    alpha = _wrap360(math.degrees(ap + math.atan2(u, v)))
+    return alpha, math.degrees(math.atan2(w, math.hypot(u, v)))
+
+
+@njit(cache=True, inline="always")
+def _sky_to_tan(s, alpha, delta):
+    ap, pp = s[2], s[4]
+    a = math.radians(alpha) - ap
+    d = math.radians(delta)
+    sdl, cdl = math.sin(d), math.cos(d)
+    sd, cd = s[5], s[6]
+    sa, ca = math.sin(a), math.cos(a)
+    w = sdl * sd + cdl * cd * ca  # cos of the distance to the tangent point
+    if not w > 0.0:
+        return np.nan, np.nan
+    if pp == math.pi:
+        x = cdl * sa / w
+        y = (sdl * cd - cdl * sd * ca) / w
+    else:
+        u = -cdl * sa
+        v = sdl * cd - cdl * sd * ca
+        phi = pp + math.atan2(u, v)
+        r = math.hypot(u, v) / w
+        x = r * math.sin(phi)
+        y = -r * math.cos(phi)
+    return x * _R0 / s[0], y * _R0 / s[1]
+
+
+def _tangent_to_world(s, xi, eta, out_a, out_d):
+    for i in prange(xi.size):
+        out_a[i], out_d[i] = _tan_to_sky(s, xi[i], eta[i])
+
+
+def _world_to_tangent(s, alpha, delta, out_x, out_y):
+    for i in prange(alpha.size):
+        out_x[i], out_y[i] = _sky_to_tan(s, alpha[i], delta[i])
+
+
+tangent_to_world = njit(cache=True, parallel=True)(_tangent_to_world)
+tangent_to_world_serial = njit(cache=True)(_tangent_to_world)
+world_to_tangent = njit(cache=True, parallel=True)(_world_to_tangent)
+world_to_tangent_serial = njit(cache=True)(_world_to_tangent)
+
+
+# -- whole pipeline: image pixels <-> sky -------------------------------------------------
+#
+# ``t``: meta -> tangent: the two meta shifts (-X0, -Y0), the two plate scales (arcsec per
+# pixel), then the conformal matrix and translation (m00 m01 m10 m11 t0 t1): 10 values.
+# ``box``: the image's bounding box (x_lo, x_hi, y_lo, y_hi), astropy pixels; points
+# outside it get ``fill`` in both outputs when ``use_box``.
+
+
+def _pixel_to_world(p, g, tx, ty, has_table, t, s, box, use_box, x, y, out_a, out_d, fill):
+    literally(has_table)
+    xedges, yedges = g[0], g[4]
+    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
+    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
+    for i in prange(x.size):
+        xi_, yi_ = x[i], y[i]
+        inside = xi_ >= box[0] and xi_ <= box[1] and yi_ >= box[2] and yi_ <= box[3]
+        xp, yp = xi_ + p[0], yi_ + p[1]
+        on_chip = xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi
+        if (use_box and not inside) or not on_chip:
+            out_a[i] = fill
+            out_d[i] = fill
+            continue
+        X, Y = _forward_point(p, g, tx, ty, has_table, xi_, yi_)
+        u = (X + t[0]) * t[2]
+        v = (Y + t[1]) * t[3]
+        xi = t[4] * u + t[5] * v + t[8]
+        eta = t[6] * u + t[7] * v + t[9]
+        out_a[i], out_d[i] = _tan_to_sky(s, xi, eta)
+
+
+def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, alpha, delta,
+                    out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
+    # tinv: inverse of the conformal affine (m00 m01 m10 m11 t0 t1), then the meta shifts
+    # and plate scales as in ``t``.
+    literally(has_table)
+    for i in prange(alpha.size):
+        out_x[i] = fill
+        out_y[i] = fill
+        if not (math.isfinite(alpha[i]) and math.isfinite(delta[i])):
+            continue
+        xi, eta = _sky_to_tan(s, alpha[i], delta[i])
+        if not (math.isfinite(xi) and math.isfinite(eta)):
+            continue
+        u = tinv[0] * xi + tinv[1] * eta + tinv[4]
+        v = tinv[2] * xi + tinv[3] * eta + tinv[5]
+        X = u / tinv[8] - tinv[6]
+        Y = v / tinv[9] - tinv[7]
+        x, y, ok = _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter,
+                                  zone_slack, edge_slack)
+        if not ok:
+            continue
+        if use_box and not (x >= box[0] and x <= box[1] and y >= box[2] and y <= box[3]):
+            continue
+        out_x[i] = x
+        out_y[i] = y
+
+
+pixel_to_world = njit(cache=True, parallel=True)(_pixel_to_world)
+pixel_to_world_serial = njit(cache=True)(_pixel_to_world)
+world_to_pixel = njit(cache=True, parallel=True)(_world_to_pixel)
+world_to_pixel_serial = njit(cache=True)(_world_to_pixel)

@@ -15,8 +15,10 @@ __all__ = ["CHUNK", "EDGE_SLACK", "CorrectionInverse"]
 #: Points solved per block (keeps the temporaries in cache).
 CHUNK: int = 1 << 16
 
-#: Solutions this far (pixels) outside the zone they were solved in count as inside it.
-ZONE_SLACK: float = 1e-9
+#: Solutions this far (pixels) outside the zone they were solved in count as inside it
+#: (and are snapped into it). Larger than the ~1e-8 px rounding of a sky round trip, so a
+#: pixel on a line or chip edge sent to the sky and back still finds its own zone.
+ZONE_SLACK: float = 1e-7
 
 #: Preimages this far (pixels) outside the chip's edge are taken as on the edge.
 EDGE_SLACK: float = 1e-7

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from gwcs import WCS
-
 from ..conventions import CHIP_SHAPE_XY
 from ..solution import Solution, normalize_chip, normalize_filter
+from .fastwcs import FastWCS
 from .frames import detector_frame, meta_frame, tangent_frame, world_frame
 from .pointing import Pointing
 from .transforms import (
@@ -21,7 +20,7 @@ __all__ = ["build_wcs"]
 
 def build_wcs(filter: str, chip: int, pointing: Pointing, *,
               shape: tuple[int, int] | None = None, ltv: tuple[float, float] = (0.0, 0.0),
-              solution: Solution | None = None, name: str | None = None) -> WCS:
+              solution: Solution | None = None, name: str | None = None) -> FastWCS:
     """Return the gwcs WCS of one WFC3/UVIS chip (or a subarray of it).
 
     Parameters
@@ -44,7 +43,7 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
 
     Returns
     -------
-    gwcs.WCS
+    FastWCS
         Frames ``detector`` (image pixels, 0-based) -> ``meta`` (paper convention) ->
         ``tangent`` (arcsec) -> ``world`` (ICRS). ``bounding_box`` and ``pixel_shape`` are
         the image; outside it both outputs are NaN in both directions. Every step has an
@@ -73,7 +72,7 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
         (tangent_frame(), tangent_to_world(pointing)),
         (world_frame(), None),
     ]
-    wcs = WCS(steps, name=name or f"wfc3uvis_{filter.lower()}_chip{chip}")
+    wcs = FastWCS(steps, name=name or f"wfc3uvis_{filter.lower()}_chip{chip}")
     wcs.bounding_box = image_bounding_box(shape)
     wcs.pixel_shape = (shape[1], shape[0])
     wcs.wfc3gwcs_meta = {"filter": filter, "chip": chip, "shape": list(shape),
