@@ -55,12 +55,21 @@ def assert_roundtrip(obj, tmp_path):
         world_e, world_a = obj(x, y), loaded(x, y)
         assert_bit_identical(world_e, world_a, "wcs(x, y)")
         assert np.isfinite(world_e[0]).any()
-        # invert on the images of points at least 1 px inside the chip (at the very edge
-        # the sky round trip's rounding may put the preimage a hair off the chip).
-        (x0, x1), (y0, y1) = obj.bounding_box.bounding_box()
-        inner = (x > x0 + 1) & (x < x1 - 1) & (y > y0 + 1) & (y < y1 - 1)
-        sky = (world_e[0][inner], world_e[1][inner])
-        assert_bit_identical(obj.invert(*sky), loaded.invert(*sky), "wcs.invert")
+        # invert the sky images of the whole grid; if the original refuses some (at the
+        # very edge the sky round trip's rounding may put a preimage a hair off the
+        # chip), the re-read WCS must refuse identically and agree 1 px inside.
+        try:
+            pixels_e = obj.invert(*world_e)
+            sky = world_e
+        except ValueError as exc:
+            with pytest.raises(ValueError) as info:
+                loaded.invert(*world_e)
+            assert str(info.value) == str(exc)
+            (x0, x1), (y0, y1) = obj.bounding_box.bounding_box()
+            inner = (x > x0 + 1) & (x < x1 - 1) & (y > y0 + 1) & (y < y1 - 1)
+            sky = (world_e[0][inner], world_e[1][inner])
+            pixels_e = obj.invert(*sky)
+        assert_bit_identical(pixels_e, loaded.invert(*sky), "wcs.invert")
         meta = obj.get_transform("detector", "meta")(x, y)
         assert_bit_identical(meta, loaded.get_transform("detector", "meta")(x, y), "to meta")
     else:
