@@ -123,16 +123,14 @@ def _within(values, lo: float, hi: float) -> np.ndarray:
     return values[(values >= lo) & (values <= hi)]
 
 
-def sample_inputs(model: Model, lines: bool = True, margin: float = 0.0
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """A grid of inputs valid for ``model``, in its own pixel convention.
 
     Chains with a bounding box: over the box (astropy pixels), plus the lithographic
     lines (paper x = 2048.5 +/- 675 k, y = 911 or 1140). A table: over its grid's domain
     (paper convention), plus every node and zone edge. A CorrectionInverse: the forward
     correction of a raw grid (paper convention), i.e. corrected positions whose preimage
-    is on the chip. ``lines=False`` gives the regular grid only; ``margin`` (pixels)
-    shrinks the domain on every side.
+    is on the chip. ``margin`` (pixels) shrinks the domain on every side.
     """
     x_lines, y_lines = np.array(X_LINES), np.array(list(Y_LINE.values()))
     if isinstance(model, LithographicTable):
@@ -147,8 +145,6 @@ def sample_inputs(model: Model, lines: bool = True, margin: float = 0.0
         (x0, x1), _ = domain
         x_lines = x_lines - 0.5
         extra = (x_lines[(x_lines >= x0) & (x_lines <= x1)], y_lines - 0.5)
-    if not lines:
-        extra = ((), ())
     (x0, x1), (y0, y1) = domain
     domain = ((x0 + margin, x1 - margin), (y0 + margin, y1 - margin))
     extra = tuple(_within(e, lo, hi) for e, (lo, hi) in zip(extra, domain, strict=True))
