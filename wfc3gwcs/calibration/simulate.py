@@ -96,8 +96,8 @@ class SimulationConfig:
 
     @classmethod
     def small(cls, **changes: Any) -> SimulationConfig:
-        """CI-sized configuration: 3 rolls x 4 dithers, 100 000 stars (~150 per cell)."""
-        return replace(cls(n_stars=100000, dithers=4), **changes)
+        """CI-sized configuration: 3 rolls x 4 dithers, 130 000 stars (~230 per cell)."""
+        return replace(cls(n_stars=130000, dithers=4), **changes)
 
     @classmethod
     def large(cls, **changes: Any) -> SimulationConfig:
