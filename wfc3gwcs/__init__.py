@@ -9,6 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .asdf.files import load, save
 from .astrometry import align, crossmatch, pixel_area_map
+from .calibration import export_gc_images, import_gc_images, self_calibrate
 from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
@@ -35,11 +36,14 @@ __all__ = [
     "bundled_solution",
     "crossmatch",
     "distortion_model",
+    "export_gc_images",
     "fit_pointing",
     "fit_table",
+    "import_gc_images",
     "load",
     "pixel_area_map",
     "save",
+    "self_calibrate",
     "solution_model",
     "wcs_from_exposure",
     "wcs_from_fits",

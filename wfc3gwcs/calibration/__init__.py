@@ -9,6 +9,7 @@
 """
 
 from .gauge import compare_corrections, evaluate_correction, normalise_gauge
+from .image_format import ImportedSolution, export_gc_images, gc_image_name, import_gc_images
 from .selfcal import (
     CalibrationResult,
     ConvergenceWarning,
@@ -23,12 +24,16 @@ __all__ = [
     "CalibrationResult",
     "ConvergenceWarning",
     "DegeneracyError",
+    "ImportedSolution",
     "IterationDiagnostics",
     "Simulation",
     "SimulationConfig",
     "SparseCellWarning",
     "compare_corrections",
     "evaluate_correction",
+    "export_gc_images",
+    "gc_image_name",
+    "import_gc_images",
     "normalise_gauge",
     "self_calibrate",
     "simulate",
