@@ -129,3 +129,20 @@ def test_solution_document_records_provenance(tmp_path):
         assert p["software"] == {"name": "wfc3gwcs", "version": wfc3gwcs.__version__}
         assert p["created"].endswith("Z") and p["created"][:2] == "20"
         assert list(prov["polynomial"]["a"]) == list(wfc3gwcs.bundled_solution("F606W", 1).a)
+
+
+def test_a_mapping_of_wcs_objects_loads_each_as_its_class(tmp_path):
+    """Files like those of ``wfc3gwcs attach``: ``wcs: {label: WCS}``."""
+    import asdf
+
+    from wfc3gwcs.examples import example_wcs
+
+    chips = {"SCI,1": example_wcs("F606W", 1), "SCI,2": example_wcs("F606W", 2)}
+    path = tmp_path / "both.asdf"
+    asdf.AsdfFile({"wcs": chips}).write_to(path)
+    loaded = wfc3gwcs.load(path)
+    assert set(loaded) == set(chips)
+    x, y = np.array([0.0, 2047.5, 4095.0]), np.array([0.0, 1025.0, 2050.0])
+    for label, w in chips.items():
+        assert type(loaded[label]) is type(w)
+        assert_bit_identical(w(x, y), loaded[label](x, y), label)

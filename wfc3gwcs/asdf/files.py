@@ -164,7 +164,9 @@ def load(path: str | os.PathLike[str]) -> Any:
     Returns
     -------
     Solution, gwcs.WCS or astropy.modeling.Model
-        The object, with its arrays loaded into memory (the file is closed).
+        The object, with its arrays loaded into memory (the file is closed). A key may
+        also hold a mapping or list of such objects (``wfc3gwcs attach`` writes
+        ``wcs: {"SCI,1": ..., "SCI,2": ...}``); it is returned as such.
     """
     path = Path(path)
     if not path.is_file():
@@ -217,4 +219,8 @@ def _refuse(obj: Any) -> Any:
 
     if isinstance(obj, WCS):
         return refuse_wcs(obj)
+    if isinstance(obj, dict):  # e.g. ``attach`` files: {"SCI,1": WCS, "SCI,2": WCS}
+        return {key: _refuse(value) for key, value in obj.items()}
+    if isinstance(obj, list):
+        return [_refuse(value) for value in obj]
     return refuse_tree(obj)
