@@ -277,3 +277,21 @@ def test_simulator_is_deterministic_and_tables_jump_at_lines():
     # Both chips present with the ~35 px gap between them in the meta frame.
     cat = a.catalogs[0]
     assert set(np.unique(cat["chip"])) == {1, 2}
+
+
+def test_scale_relative_to_a_reference_master_frame(tiny):
+    kw = dict(min_stars=5, max_iterations=2, linear_iterations=2)
+    with pytest.warns(ConvergenceWarning):
+        first = self_calibrate(tiny.catalogs, **kw)
+    ref = first.master.copy()
+    k = 1.001  # the reference filter's pixels are 0.1 % smaller
+    ref["X"] = 2048 + k * (ref["X"] - 2048)
+    ref["Y"] = 1024 + k * (ref["Y"] - 1024)
+    cats = [c.copy() for c in tiny.catalogs]
+    for c in cats:
+        c.meta["vafactor"] = 1.0002
+    with pytest.warns(ConvergenceWarning):
+        res = self_calibrate(cats, initial=first.solutions, reference=ref, **kw)
+    # Per-exposure breathing (5e-5 rms) averages out to < 1e-4.
+    assert res.solutions[1].linear.scale == pytest.approx(k / 1.0002, abs=1e-4)
+    assert res.solutions[2].linear.scale == res.solutions[1].linear.scale
