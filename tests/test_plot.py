@@ -18,7 +18,7 @@ from wfc3gwcs import plotting
 from wfc3gwcs.astrometry import align, pixel_area_map
 from wfc3gwcs.distortion import correction_model
 from wfc3gwcs.examples import example_solution_with_tables, example_wcs
-from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+from wfc3gwcs.models.lithographic import X_LINES, Y_LINE, LithographicGrid
 
 
 @pytest.fixture(autouse=True)
@@ -65,6 +65,17 @@ def test_distortion_map_draws_arrows_and_lithographic_lines():
     assert verticals == pytest.approx(list(X_LINES))
     assert horizontals == [Y_LINE[1]]
     assert "arrows x 3" in fig._suptitle.get_text()
+
+
+def test_one_arrow_per_table_cell():
+    x, y, dx, _ = plotting.component_vectors("F606W", 2, "table", step=None)
+    assert x.shape == (18, 38)
+    grid = LithographicGrid.for_chip(2)
+    cols = grid.cell("x", x[0])
+    rows = grid.cell("y", y[:, 0])
+    np.testing.assert_array_equal(cols, np.arange(38))  # one point in each cell
+    np.testing.assert_array_equal(rows, np.arange(18))
+    assert not dx.any()  # bundled tables are zero
 
 
 def test_zero_table_is_said_so():

@@ -73,19 +73,34 @@ def _figure(n_rows: int, width: float = 9.0, row_height: float = 4.3, **kw):
     return fig, list(axes[:, 0])
 
 
-def component_vectors(filter: str, chip: int, component: str = "correction", *,
-                      step: float = 128.0, solution: Solution | None = None):
-    """Return ``(x, y, dx, dy)`` of a component of the correction on a regular grid.
+def _cell_centres(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    out = []
+    for a, b, n in zip(edges[:-1], edges[1:], cells, strict=True):
+        e = np.linspace(a, b, n + 1)
+        out.append(0.5 * (e[:-1] + e[1:]))
+    return np.concatenate(out)
 
-    ``x, y`` are grid points at cell centres every ``step`` pixels, **paper convention**;
-    ``dx, dy`` the component there, pixels (see :data:`COMPONENTS`). All 2-D arrays.
+
+def component_vectors(filter: str, chip: int, component: str = "correction", *,
+                      step: float | None = 128.0, solution: Solution | None = None):
+    """Return ``(x, y, dx, dy)`` of a component of the correction on a grid.
+
+    ``x, y`` are the centres of square cells of ``step`` pixels or, with ``step=None``, the
+    centres of the look-up-table cells of the chip (one arrow per cell, as in Fig. 1 of the
+    paper); **paper convention**. ``dx, dy`` are the component there, pixels (see
+    :data:`COMPONENTS`). All 2-D arrays.
     """
     if component not in COMPONENTS:
         raise ValueError(f"component must be one of {tuple(COMPONENTS)}, got {component!r}")
     chip = normalize_chip(chip)
     sol = solution if solution is not None else bundled_solution(filter, chip)
-    xs = np.arange(step / 2, _NX, step)
-    ys = np.arange(step / 2, _NY, step)
+    if step is None:
+        grid = LithographicGrid.for_chip(chip)
+        xs = _cell_centres(grid.x_edges, grid.x_cells)
+        ys = _cell_centres(grid.y_edges, grid.y_cells)
+    else:
+        xs = np.arange(step / 2, _NX, step)
+        ys = np.arange(step / 2, _NY, step)
     x, y = np.meshgrid(xs, ys)
     poly = normalised_polynomial(sol.a, sol.b)
     table = LithographicTable(sol.table_x, sol.table_y, chip=sol.chip)
@@ -136,7 +151,7 @@ def _chip_axes(ax, chip: int, label: bool = True) -> None:
 
 
 def plot_distortion(filter: str = "F606W", chip: int | Sequence[int] = (1, 2),
-                    component: str = "correction", *, step: float = 128.0,
+                    component: str = "correction", *, step: float | None = 128.0,
                     magnification: float | None = None,
                     solutions: dict[int, Solution] | None = None, cells: bool = False):
     """Vector map of one component of the correction, lithographic lines in red.
@@ -151,11 +166,12 @@ def plot_distortion(filter: str = "F606W", chip: int | Sequence[int] = (1, 2),
         One of :data:`COMPONENTS`: ``"correction"`` (default), ``"polynomial"``,
         ``"nonlinear"`` (the correction minus its best linear fit: what a linear WCS
         cannot absorb) or ``"table"``.
-    step : float
-        Grid step of the arrows, pixels.
+    step : float or None
+        Grid step of the arrows, pixels; ``None``: one arrow at the centre of each
+        look-up-table cell (~113 px).
     magnification : float, optional
-        Arrow magnification (default: the largest arrow is about ``step`` long, rounded to
-        a 1-2-5 number); written in the title.
+        Arrow magnification (default: the 95th-percentile arrow is about one grid step
+        long, rounded down to a 1-2-5 number); written in the title.
     solutions : dict, optional
         ``{chip: Solution}`` to draw instead of the bundled solution (e.g. fitted tables).
     cells : bool
@@ -169,9 +185,11 @@ def plot_distortion(filter: str = "F606W", chip: int | Sequence[int] = (1, 2),
     filter = normalize_filter(filter)
     data = {c: component_vectors(filter, c, component, step=step,
                                  solution=_solution(filter, c, solutions)) for c in chips}
-    vmax = max(float(np.max(np.hypot(d[2], d[3]))) for d in data.values())
-    if magnification is None:
-        magnification = _nice(step / vmax) if vmax > 0 else 1.0
+    lengths = np.concatenate([np.hypot(d[2], d[3]).ravel() for d in data.values()])
+    vmax = float(lengths.max())
+    if magnification is None:  # the 95th-percentile arrow about one grid step long
+        typical = float(np.percentile(lengths, 95))
+        magnification = _nice((step or 112.5) / typical) if typical > 0 else 1.0
     fig, axes = _figure(len(chips))
     for ax, c in zip(axes, chips, strict=True):
         x, y, dx, dy = data[c]
