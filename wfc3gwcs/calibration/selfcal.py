@@ -2,11 +2,15 @@
 
 The iteration of Bellini, Anderson & Bedin (2011), after Anderson & King (2003):
 
-1. correct every raw position with the current solution (polynomial + look-up table);
+1. correct every raw position with the current solution (polynomial + look-up table; one
+   task per exposure, on dask threads, a dask.distributed client, or in process);
 2. fit a 4-parameter conformal transformation (offset, rotation, scale) of each exposure's
-   chip into a common master frame (one task per exposure, optionally on dask);
-3. master positions = 3-sigma-clipped means of the transformed positions of each star
-   (stars measured in at least ``min_measurements`` images);
+   chip into the master frame, and
+3. the master positions (means of the transformed positions of each star measured in at
+   least ``min_measurements`` images, outliers clipped), both at once: one exact linear
+   least-squares problem in which the master positions are eliminated analytically
+   (:func:`_solve_frames`), instead of alternating transformations and means, which
+   converges very slowly;
 4. transform each master position back into the exposure's corrected frame; the residual
    ``predicted - corrected`` is the correction still needed *at that star's raw position*
    (in corrected-frame pixels, so no Jacobian factor enters the update);
@@ -15,7 +19,8 @@ The iteration of Bellini, Anderson & Bedin (2011), after Anderson & King (2003):
    (:func:`~wfc3gwcs.models.fit_table`), and put the result in the canonical gauge
    (:mod:`wfc3gwcs.calibration.gauge`: ``a_1 = a_2 = 0``, no polynomial content or offset in
    the table) -- the terms the conformal transformations make unconstrainable;
-6. repeat until the correction changes by less than ``tolerance`` over the chip.
+6. repeat (Anderson-accelerated) until the rms change of the correction over each chip is
+   below ``tolerance``.
 
 Each chip is calibrated on its own (Sect. 2): its own master frame, built from that chip's
 measurements only, so that the chips' solutions do not leak into each other before they are
@@ -324,33 +329,16 @@ def _robust_fit(x, y, X, Y, use, min_stars: int, floor: float = 0.01):
     ok = use & np.isfinite(X) & np.isfinite(Y)
     if ok.sum() < min_stars:
         return None
-    w = ok.astype(float)
     for _ in range(3):
         params = _similarity(x[ok], y[ok], X[ok], Y[ok], np.ones(int(ok.sum())))
         mx, my = _apply(params, x, y)
         r = np.hypot(mx - X, my - Y)
-        sig = 1.4826 * np.median(r[ok]) / 1.1774  # median of a 2-D Rayleigh -> 1-D sigma
+        sig = np.median(r[ok]) / 1.1774  # median of a 2-D Rayleigh = 1.1774 sigma
         keep = ok & (r < 4 * max(sig, floor))
         if keep.sum() < min_stars:
             break
         ok = keep
-    del w
     return params
-
-
-def _group_median(values, groups, n_groups, mask):
-    sel = np.nonzero(mask)[0]
-    g, v = groups[sel], values[sel]
-    order = np.lexsort((v, g))
-    g, v = g[order], v[order]
-    counts = np.bincount(g, minlength=n_groups)
-    starts = np.cumsum(counts) - counts
-    med = np.full(n_groups, np.nan)
-    ok = counts > 0
-    lo = starts[ok] + (counts[ok] - 1) // 2
-    hi = starts[ok] + counts[ok] // 2
-    med[ok] = 0.5 * (v[lo] + v[hi])
-    return med
 
 
 def _mag_bins(mag, n_bins=8):
