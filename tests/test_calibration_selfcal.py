@@ -295,3 +295,14 @@ def test_scale_relative_to_a_reference_master_frame(tiny):
     # Per-exposure breathing (5e-5 rms) averages out to < 1e-4.
     assert res.solutions[1].linear.scale == pytest.approx(k / 1.0002, abs=1e-4)
     assert res.solutions[2].linear.scale == res.solutions[1].linear.scale
+
+
+def test_one_chip_only(tiny):
+    cats = [c[c["chip"] == 1] for c in tiny.catalogs]
+    with pytest.warns(ConvergenceWarning):
+        res = self_calibrate(cats, initial=wfc3gwcs.bundled_solution("F606W", 1),
+                             max_iterations=2, min_stars=5)
+    assert set(res.solutions) == {1}
+    assert res.solutions[1].linear == wfc3gwcs.bundled_solution("F606W", 1).linear
+    assert set(res.master["chip"]) == {1}
+    assert np.isfinite(res.bright_rms(BRIGHT)).all()
