@@ -4,6 +4,8 @@ The CI configuration (SimulationConfig.small: 3 rolls x 4 dithers, 100 000 stars
 measurements per table cell) runs in well under a minute on 2 cores.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from astropy.table import vstack
@@ -15,6 +17,7 @@ from wfc3gwcs.calibration import (
     SimulationConfig,
     SparseCellWarning,
     compare_corrections,
+    filter_offset,
     normalise_gauge,
     self_calibrate,
     simulate,
@@ -306,3 +309,19 @@ def test_one_chip_only(tiny):
     assert res.solutions[1].linear == wfc3gwcs.bundled_solution("F606W", 1).linear
     assert set(res.master["chip"]) == {1}
     assert np.isfinite(res.bright_rms(BRIGHT)).all()
+
+
+def test_filter_offset_from_undithered_pairs(tiny):
+    # The same raw catalogs "through two filters": a solution whose DX, DY are off by
+    # (0.5, -0.3) px gets them back to the reference's.
+    ref = tiny.truth
+    off = {c: s.replace(linear=dataclasses.replace(s.linear, DX=0.5, DY=-0.3))
+           for c, s in ref.items()}
+    pairs = [(tiny.catalogs[0], tiny.catalogs[0]), (tiny.catalogs[5], tiny.catalogs[5])]
+    DX, DY = filter_offset(pairs, off, ref)
+    assert DX == pytest.approx(ref[1].linear.DX, abs=1e-9)
+    assert DY == pytest.approx(ref[1].linear.DY, abs=1e-9)
+    with pytest.raises(ValueError, match="share no stars"):
+        cat = tiny.catalogs[1].copy()
+        cat["star"] += 10**7
+        filter_offset([(tiny.catalogs[0], cat)], off, ref)

@@ -16,6 +16,7 @@ from .selfcal import (
     DegeneracyError,
     IterationDiagnostics,
     SparseCellWarning,
+    filter_offset,
     self_calibrate,
 )
 from .simulate import Simulation, SimulationConfig, simulate, truth_solutions
@@ -32,6 +33,7 @@ __all__ = [
     "compare_corrections",
     "evaluate_correction",
     "export_gc_images",
+    "filter_offset",
     "gc_image_name",
     "import_gc_images",
     "normalise_gauge",

@@ -31,7 +31,8 @@ Then (both chips present) the chip[2]-to-chip[1] linear terms ``dx, dy, A, B, C,
 exposure is fitted to *both* chips (chip[2] through the current linear terms) into a common
 master frame, and the 6 affine terms are solved by least squares from the chip[2] stars, a few
 times. Every exposure overlaps others on both chips, which is what ties chip[2] to chip[1].
-Optionally ``SCALE`` relative to a reference filter's master frame (Sect. 5.2).
+Optionally ``SCALE`` relative to a reference filter's master frame (Sect. 5.2);
+:func:`filter_offset` gives ``DX, DY`` from undithered exposure pairs (Sect. 5.3).
 
 Table node values. The paper assigns each cell's clipped median to its grid point; where the
 grid point is moved to a cell edge (lithographic lines, detector edges) that value belongs to
@@ -70,6 +71,7 @@ __all__ = [
     "DegeneracyError",
     "IterationDiagnostics",
     "SparseCellWarning",
+    "filter_offset",
     "self_calibrate",
 ]
 
@@ -1017,3 +1019,66 @@ def _reference_scale(data, cols, key_x, key_y, reference, lin, chips, min_stars)
     if not scales:
         raise ValueError("no exposure shares enough stars with the reference master frame")
     return float(np.mean(scales))
+
+
+def filter_offset(pairs: Sequence[tuple[Table, Table]],
+                  solutions: Mapping[int, Solution],
+                  reference: Mapping[int, Solution], *, origin: str | int = "0",
+                  clip: float = 3.0) -> tuple[float, float]:
+    """Meta-frame offset ``(DX, DY)`` of a filter relative to a reference filter (Sect. 5.3).
+
+    Parameters
+    ----------
+    pairs : sequence of (Table, Table)
+        Consecutive exposures with no commanded offset between them: the first of each pair
+        in this filter, the second in the reference filter; columns ``x, y, chip, star``
+        (positions in the ``origin`` convention). Stars are matched by ``star``.
+    solutions, reference : dict {chip: Solution}
+        This filter's solution (its current ``DX, DY`` are the starting point) and the
+        reference filter's.
+    origin : {"0", "1", "paper"}
+        Pixel convention of the catalogs.
+    clip : float
+        Differences beyond ``clip`` robust sigma from the median are ignored.
+
+    Returns
+    -------
+    (float, float)
+        ``DX, DY`` for this filter such that a star observed through both filters without a
+        dither gets the same meta-frame position (paper convention), i.e. the current values
+        plus the clipped mean difference reference - this over all pairs.
+    """
+    from ..distortion import chip_to_meta_model
+
+    offset = to_paper_offset(origin)
+    diffs = []
+
+    def meta(table, sols):
+        out = []
+        for c in (1, 2):
+            t = table[np.asarray(table["chip"]) == c]
+            if not len(t) or c not in sols:
+                continue
+            x = np.asarray(t["x"], dtype=float) + offset
+            y = np.asarray(t["y"], dtype=float) + offset
+            dx, dy = evaluate_correction(sols[c], x, y)
+            X, Y = chip_to_meta_model(sols[c])(x + dx, y + dy)
+            out.append((np.asarray(t["star"]), X, Y))
+        ids = np.concatenate([o[0] for o in out])
+        return ids, np.concatenate([o[1] for o in out]), np.concatenate([o[2] for o in out])
+
+    for this, ref in pairs:
+        ia, Xa, Ya = meta(this, solutions)
+        ib, Xb, Yb = meta(ref, reference)
+        common, ka, kb = np.intersect1d(ia, ib, return_indices=True)
+        if common.size:
+            diffs.append(np.stack([Xb[kb] - Xa[ka], Yb[kb] - Ya[ka]], axis=1))
+    if not diffs:
+        raise ValueError("the exposure pairs share no stars")
+    d = np.concatenate(diffs)
+    med = np.median(d, axis=0)
+    sig = 1.4826 * np.median(np.abs(d - med), axis=0)
+    keep = np.all(np.abs(d - med) <= clip * np.maximum(sig, 1e-6), axis=1)
+    shift = d[keep].mean(axis=0)
+    lin = next(iter(solutions.values())).linear
+    return float(lin.DX + shift[0]), float(lin.DY + shift[1])
