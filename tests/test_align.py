@@ -188,3 +188,22 @@ def test_crossmatch_finds_pairs_through_an_offset(rng):
     assert report.parameters["shift_xi_mas"] == pytest.approx(1500.0, abs=1e-6)
     assert report.parameters["shift_eta_mas"] == pytest.approx(-2000.0, abs=1e-6)
     assert report.rms_mas < 1e-5
+
+
+def test_exposure_from_the_real_header_with_dict_inputs(rng):
+    from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
+
+    exposure = wcs_from_exposure(bundled_exposure_path())
+    d = np.array([0.02, 0.01])
+    xy, sky = {}, {}
+    for label, w in exposure.wcs.items():
+        x, y = stars(rng, 60)
+        xy[label], sky[label] = (x, y), truth_sky(w, x, y, np.eye(2), d)
+    corrected, report = align(exposure, xy, sky, fit="shift")
+    assert len(corrected) == 2 and report.n_used == 120
+    np.testing.assert_allclose(report.shift, d, atol=1e-9)
+    # only one chip, by label
+    only, rep1 = align(exposure, {"SCI,2": xy["SCI,2"]}, {"SCI,2": sky["SCI,2"]}, fit="shift")
+    assert len(only) == 1 and rep1.n_used == 60
+    with pytest.raises(ValueError, match="dicts with the same keys"):
+        align(exposure, {"SCI,3": xy["SCI,2"]}, {"SCI,3": sky["SCI,2"]})

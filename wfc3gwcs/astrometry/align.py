@@ -245,11 +245,13 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
 
     Parameters
     ----------
-    wcs : gwcs.WCS or sequence of gwcs.WCS
-        The WCS of one chip, or the WCSs of the chips of one exposure (as returned by
-        :func:`wfc3gwcs.wcs_from_exposure` or :func:`wfc3gwcs.build_wcs` with one
-        :class:`~wfc3gwcs.Pointing`); they must share one tangent plane and are fitted
-        jointly with one correction.
+    wcs : gwcs.WCS, sequence of gwcs.WCS or ExposureWCS
+        The WCS of one chip, or the WCSs of the chips of one exposure (built by
+        :func:`wfc3gwcs.build_wcs` with one :class:`~wfc3gwcs.Pointing`, or the
+        :class:`~wfc3gwcs.wcs.ExposureWCS` of :func:`wfc3gwcs.wcs_from_exposure`, whose
+        chips are then taken in its order, or only those named if ``xy`` and ``radec``
+        are dicts keyed by label such as ``"SCI,1"``); they must share one tangent plane
+        and are fitted jointly with one correction.
     xy : (x, y) or (N, 2) array, or a sequence of those (one per WCS)
         Measured star positions in the image pixels of each WCS, **astropy convention**
         (centre of the first pixel at 0; a subarray's own pixels).
@@ -271,7 +273,8 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     Returns
     -------
     (corrected, AlignmentFit)
-        ``corrected`` is a new WCS (or a list, if a sequence was given), the input
+        ``corrected`` is a new WCS (or a list, if a sequence or an ExposureWCS was given,
+        in the order of the fitted chips), the input
         untouched; its ``wfc3gwcs_meta["alignment"]`` holds :meth:`AlignmentFit.as_dict`.
         Its ``wfc3gwcs_meta["pointing"]`` still describes the pointing before the correction.
 
@@ -283,6 +286,16 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     """
     if fit not in FIT_MODELS:
         raise ValueError(f"fit must be one of {tuple(FIT_MODELS)}, got {fit!r}")
+    if isinstance(getattr(wcs, "wcs", None), dict):  # an ExposureWCS: {label: WCS}
+        labels = list(wcs.wcs)
+        if isinstance(xy, dict) or isinstance(radec, dict):
+            if not (isinstance(xy, dict) and isinstance(radec, dict)
+                    and set(xy) <= set(labels) and set(xy) == set(radec)):
+                raise ValueError(f"give xy and radec as dicts with the same keys, among"
+                                 f" {labels}")
+            labels = [lab for lab in labels if lab in xy]
+            xy, radec = [xy[lab] for lab in labels], [radec[lab] for lab in labels]
+        wcs = [wcs.wcs[lab] for lab in labels]
     single = isinstance(wcs, WCS)
     wcss = [wcs] if single else list(wcs)
     if not wcss:

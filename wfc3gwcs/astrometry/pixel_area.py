@@ -166,7 +166,9 @@ def pixel_area_map(filter: str, chip: int, *, solution: Solution | None = None,
     chip : int
         1 (chip[1] = UVIS2 = SCI,1 of an ``_flt``) or 2 (chip[2] = UVIS1 = SCI,2).
     solution : Solution, optional
-        Numbers to use instead of the bundled ones (e.g. with fitted look-up tables).
+        Numbers to use instead of the bundled ones (e.g. with fitted look-up tables). For
+        ``units="relative"`` the reference area is taken from ``solution`` if it is a
+        chip-1 solution, else from the bundled chip-1 solution of ``filter``.
     units : {"relative", "arcsec2"}
         ``"relative"`` (default): normalised like the STScI WFC3 pixel area maps, 1 at the
         pixel FITS (2072, 2046) of UVIS2 = chip[1] (astropy (2071, 2045)) for both chips, so
