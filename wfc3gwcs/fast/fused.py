@@ -20,7 +20,7 @@ from ..models.lithographic import LithographicTable
 from ..models.polynomial import TERM_PARAMETERS
 from . import kernels
 
-__all__ = ["KINDS", "FusedChain", "fuse", "unfuse"]
+__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "unfuse"]
 
 #: Chains with a kernel: the distortion chain and its inverse.
 KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
@@ -68,9 +68,12 @@ def _parameter_objects(chain: CompoundModel, names) -> list:
 
 
 def _values(objs) -> list[float]:
+    """Current values of the ``Parameter`` objects ``objs``, flattened, as floats."""
     out: list[float] = []
     for p in objs:
-        v = p.value
+        # ``Parameter._value`` is the stored value when there is no getter (all but the
+        # sky rotation's angles); reading it skips ``.value``'s per-call conversions.
+        v = p._value if p._getter is None else p.value
         if np.ndim(v):
             out += np.ravel(v).tolist()
         else:
@@ -114,7 +117,8 @@ class FusedChain(CompoundModel):
         if cached is None or any(a is not b for a, b in zip(cached[0], key, strict=True)):
             tx = np.ascontiguousarray(table.table_x)
             ty = np.ascontiguousarray(table.table_y)
-            cached = (key, (_grid_arrays(table), tx, ty, not table.is_zero))
+            # True or None: numba compiles the None case without the table code.
+            cached = (key, (_grid_arrays(table), tx, ty, None if table.is_zero else True))
             self._grid_cache = cached
         return cached[1]
 
@@ -180,11 +184,7 @@ class FusedChain(CompoundModel):
             return super().__call__(*args, **kwargs)
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
-        a, b = np.broadcast_arrays(np.asarray(args[0], dtype=float),
-                                   np.asarray(args[1], dtype=float))
-        shape = a.shape
-        a = np.ascontiguousarray(a).ravel()
-        b = np.ascontiguousarray(b).ravel()
+        a, b, shape = flat_pair(args[0], args[1])
         if self.kind == "distortion":
             out_x, out_y, bad = self._fused_forward(a, b, fill)
         else:
@@ -213,6 +213,22 @@ def _rebuild(kind, op, left, right, name, inverse, bbox):
     if bbox is not None:
         model._user_bounding_box = bbox
     return model
+
+
+def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """Broadcast two inputs and return them as 1-D contiguous float64 arrays and the shape.
+
+    Avoids handing numba the read-only-warning views of ``np.broadcast_arrays`` (their
+    flags send numba's dispatcher down a slow path, ~1 ms a call).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
+        a, b = np.array(a, order="C"), np.array(b, order="C")
+    shape = a.shape
+    return np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1), shape
 
 
 def _plain(args) -> bool:

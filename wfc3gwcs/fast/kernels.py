@@ -3,8 +3,9 @@
 Each kernel does, point by point and in one pass, what the composable chain of
 :mod:`wfc3gwcs.distortion` does with one numpy array per step. They take plain float64
 arrays and parameter vectors (see :mod:`wfc3gwcs.fast.fused` for how these are read off the
-chain's models) and run in parallel over points. ``has_table`` is compiled in as a literal
-(``numba.literally``), so the zero-table case carries no table code.
+chain's models) and run in parallel over points. ``has_table`` is ``True`` or ``None``: with
+``None`` numba prunes the table code at compile time (a separate specialisation), so the
+zero-table case carries none of it.
 
 Parameter vector ``p`` of the forward chain (all positions in pixels):
 
@@ -27,7 +28,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import literally, njit, prange
+from numba import njit, prange
 
 N_PARAMS = 38
 
@@ -73,7 +74,7 @@ def _interval(nodes, start, count, v):
     return i0, i1, (v - nodes[i0]) * inv, inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _table(g, tx, ty, x, y, zx, zy):
     """Bilinear table values and Jacobian at (x, y) inside zones (zx, zy)."""
     _, xstart, xcount, xnodes, _, ystart, ycount, ynodes = g
@@ -100,7 +101,7 @@ def _forward_point(p, g, tx, ty, has_table, x, y):
     v = (yp + p[3]) * p[5]
     xc = xp + _poly(p, 6, u, v)
     yc = yp + _poly(p, 16, u, v)
-    if has_table:
+    if has_table is not None:
         xedges, yedges = g[0], g[4]
         lx, ly, _, _, _, _ = _table(g, tx, ty, xp, yp, _zone(xedges, xp), _zone(yedges, yp))
         xc += lx
@@ -115,7 +116,6 @@ def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
 
     Off-chip or non-finite points get ``fill`` in both outputs.
     """
-    literally(has_table)
     xedges, yedges = g[0], g[4]
     x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
     y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
@@ -193,7 +193,7 @@ def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_
     if not ok:
         return np.nan, np.nan, False
     xedges, yedges = g[0], g[4]
-    if has_table:
+    if has_table is not None:
         zx_lo, zx_hi = _zone(xedges, x0 - reach), _zone(xedges, x0 + reach)
         zy_lo, zy_hi = _zone(yedges, y0 - reach), _zone(yedges, y0 + reach)
         found = False
@@ -237,7 +237,6 @@ def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, f
                         max_iter, zone_slack, edge_slack):
     """Meta (paper) -> detector (astropy pixels). Returns the count of points with no
     preimage on the chip (they get ``fill``)."""
-    literally(has_table)
     n = X.size
     bad = np.zeros(n, dtype=np.bool_)
     for i in prange(n):
@@ -367,7 +366,6 @@ world_to_tangent_serial = njit(cache=True)(_world_to_tangent)
 
 
 def _pixel_to_world(p, g, tx, ty, has_table, t, s, box, use_box, x, y, out_a, out_d, fill):
-    literally(has_table)
     xedges, yedges = g[0], g[4]
     x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
     y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
@@ -392,7 +390,6 @@ def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, al
                     out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
     # tinv: inverse of the conformal affine (m00 m01 m10 m11 t0 t1), then the meta shifts
     # and plate scales as in ``t``.
-    literally(has_table)
     for i in prange(alpha.size):
         out_x[i] = fill
         out_y[i] = fill

@@ -16,7 +16,7 @@ from astropy.modeling import CompoundModel
 from gwcs import WCS
 
 from ..fast import kernels
-from ..fast.fused import PARALLEL_MIN, FusedChain, _parameter_objects, _values
+from ..fast.fused import PARALLEL_MIN, FusedChain, _parameter_objects, _values, flat_pair
 from ..models.inverse import EDGE_SLACK, ZONE_SLACK
 from .frames import FRAME_NAMES
 
@@ -153,9 +153,7 @@ class FastWCS(WCS):
 
 
 def _flat(args):
-    a, b = np.broadcast_arrays(np.asarray(args[0], dtype=float),
-                               np.asarray(args[1], dtype=float))
-    return np.ascontiguousarray(a).ravel(), np.ascontiguousarray(b).ravel(), a.shape
+    return flat_pair(args[0], args[1])
 
 
 def _shaped(a, b, shape):

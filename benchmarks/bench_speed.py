@@ -1,0 +1,184 @@
+"""Speed and memory of the fast path against astropy.wcs and plain gwcs, in one run.
+
+Run by hand: ``python benchmarks/bench_speed.py [--repeat N]``. Every row is timed in this
+run on this machine, best of ``--repeat``; ratios are against the anchors named in the row.
+
+Anchors:
+
+* astropy.wcs: the real ibc301qrq F606W SCI,1 header (TAN-SIP, 4th order) with a
+  64 x 32 lookup-table distortion (``cpdis1/2``, like WFC3's NPOL files) added, so it does
+  the same kind of work (polynomial + table + TAN) in C.
+* plain gwcs: the same frames and step transforms as ``wfc3gwcs.build_wcs`` but with the
+  composable chains (no fused kernel), evaluated by gwcs/astropy.modeling.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import platform
+import time
+import tracemalloc
+
+import numpy as np
+from astropy.io import fits
+from astropy.modeling import CompoundModel
+from astropy.wcs import WCS as FitsWCS
+from astropy.wcs import DistortionLookupTable
+from gwcs import WCS
+
+import wfc3gwcs
+from wfc3gwcs.examples import full_chip_grid
+from wfc3gwcs.fast import FusedChain, unfuse
+from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
+
+
+def best_of(func, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def per_call(func, seconds: float = 1.0) -> float:
+    """Mean seconds per call of ``func`` over about ``seconds``."""
+    func()
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        func()
+        n += 1
+    return (time.perf_counter() - t0) / n
+
+
+def peak_extra_bytes(func) -> int:
+    tracemalloc.start()
+    func()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return peak
+
+
+def fits_anchor() -> FitsWCS:
+    with fits.open(bundled_exposure_path()) as hdul:
+        w = FitsWCS(hdul["SCI", 1].header, hdul)
+    rng = np.random.default_rng(0)
+    for axis in (1, 2):
+        table = (0.02 * rng.standard_normal((32, 64))).astype(np.float32)
+        lut = DistortionLookupTable(table, (1.0, 1.0), (1.0, 1.0), (4096 / 64, 2051 / 32))
+        setattr(w, f"cpdis{axis}", lut)
+    return w
+
+
+def _plain_model(model):
+    if isinstance(model, FusedChain):
+        plain = unfuse(model)
+        if isinstance(model._user_inverse, FusedChain):
+            plain.inverse = unfuse(model._user_inverse)
+        return plain
+    if isinstance(model, CompoundModel):
+        new = CompoundModel(model.op, _plain_model(model.left), _plain_model(model.right),
+                            name=model.name)
+        new.inputs, new.outputs = model.inputs, model.outputs
+        if model._user_inverse is not None:
+            new.inverse = _plain_model(model._user_inverse)
+        return new
+    return model
+
+
+def plain_gwcs(fast: WCS) -> WCS:
+    steps = [(copy.deepcopy(s.frame), _plain_model(copy.deepcopy(s.transform)))
+             if s.transform is not None else (copy.deepcopy(s.frame), None)
+             for s in fast.pipeline]
+    plain = WCS(steps, name="plain")
+    plain.bounding_box = fast.bounding_box.bounding_box(order="F")
+    return plain
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    r = args.repeat
+    fast = wcs_from_exposure(bundled_exposure_path()).wcs["SCI,1"]
+    plain = plain_gwcs(fast)
+    fw = fits_anchor()
+    x, y = full_chip_grid()
+    n = x.size
+    print(f"wfc3gwcs {wfc3gwcs.__version__}, numpy {np.__version__}, python"
+          f" {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores")
+    print(f"full chip = {n} points (4096 x 2051); best of {r}")
+    rows = []
+
+    out1, out2 = np.empty_like(x), np.empty_like(y)
+    floor = best_of(lambda: (np.multiply(x, 1.0, out=out1), np.multiply(y, 1.0, out=out2)), r)
+    rows.append(("memory floor: read 2 + write 2 float64 arrays", floor, ""))
+
+    t_fits = best_of(lambda: fw.all_pix2world(x, y, 0), r)
+    t_fast = best_of(lambda: fast(x, y), r)
+    ra, dec = fast(x, y)
+    ra_p, dec_p = plain(x[::16, ::16], y[::16, ::16])
+    dev = np.nanmax(np.hypot((ra[::16, ::16] - ra_p) * np.cos(np.radians(dec_p)),
+                             dec[::16, ::16] - dec_p)) * 3.6e6 / 39.773
+    t_plain = best_of(lambda: plain(x, y), 1)
+    rows += [
+        ("astropy.wcs all_pix2world (SIP + lookup table)", t_fits, ""),
+        ("plain gwcs, composable chain", t_plain, ""),
+        ("FastWCS wcs(x, y)", t_fast,
+         f"{t_fits / t_fast:.1f}x faster than astropy.wcs, {t_plain / t_fast:.1f}x than plain"
+         f" gwcs; max |fast - plain| = {dev:.1e} px"),
+    ]
+
+    t_inv = best_of(lambda: fast.invert(ra, dec), r)
+    xi, yi = fast.invert(ra, dec)
+    err = max(np.nanmax(np.abs(xi - x)), np.nanmax(np.abs(yi - y)))
+    m = 1_000_000
+    ra1, dec1 = ra.ravel()[:: n // m][:m], dec.ravel()[:: n // m][:m]
+    t_fits_inv = best_of(lambda: fw.all_world2pix(ra1, dec1, 0), r)
+    t_fast_inv_1m = best_of(lambda: fast.invert(ra1, dec1), r)
+    rows += [
+        ("astropy.wcs all_world2pix, 1e6 points", t_fits_inv, ""),
+        ("FastWCS invert, 1e6 points", t_fast_inv_1m,
+         f"{t_fits_inv / t_fast_inv_1m:.1f}x faster than astropy.wcs"),
+        ("FastWCS invert, full chip", t_inv,
+         f"{t_inv / t_fast:.2f}x our forward; max round-trip error {err:.1e} px"),
+    ]
+
+    c_fits = per_call(lambda: fw.all_pix2world(100.0, 200.0, 0))
+    c_fast = per_call(lambda: fast(100.0, 200.0))
+    c_fast_inv = per_call(lambda: fast.invert(201.68, -47.47))
+    c_p2w = per_call(lambda: fast.pixel_to_world(100.0, 200.0))
+    rows += [
+        ("one point: astropy.wcs all_pix2world", c_fits, ""),
+        ("one point: FastWCS wcs(x, y)", c_fast, f"{c_fast / c_fits:.1f}x astropy.wcs"),
+        ("one point: FastWCS invert", c_fast_inv, f"{c_fast_inv / c_fits:.1f}x astropy.wcs"),
+        ("one point: FastWCS pixel_to_world (SkyCoord)", c_p2w,
+         f"{c_p2w / c_fits:.1f}x astropy.wcs"),
+    ]
+
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    t_dm = best_of(lambda: model(x, y), r)
+    t_dm_plain = best_of(lambda: unfuse(model)(x, y), 1)
+    rows.append(("distortion_model(...) full chip", t_dm,
+                 f"{t_dm_plain / t_dm:.1f}x faster than its composable chain"
+                 f" ({t_dm_plain:.2f} s)"))
+
+    out_bytes = 2 * x.nbytes
+    peak_f = peak_extra_bytes(lambda: fast(x, y))
+    peak_i = peak_extra_bytes(lambda: fast.invert(ra, dec))
+    rows += [
+        ("peak extra memory, forward (output arrays: "
+         f"{out_bytes / 2**20:.0f} MiB)", None, f"{peak_f / out_bytes:.2f}x outputs"),
+        ("peak extra memory, inverse", None, f"{peak_i / out_bytes:.2f}x outputs"),
+    ]
+
+    print(f"{'row':<58} {'time':>10}  ratio")
+    for name, t, note in rows:
+        shown = "" if t is None else (f"{t * 1e6:8.1f} us" if t < 1e-2 else f"{t:8.3f} s ")
+        print(f"{name:<58} {shown:>10}  {note}")
+
+
+if __name__ == "__main__":
+    main()
