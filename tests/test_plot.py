@@ -151,3 +151,21 @@ def test_cli_plot_errors(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and "no solution for filter" in proc.stderr
     assert wfc3gwcs.FILTERS[0] in proc.stderr
+
+
+def test_cli_plot_table_from_a_saved_solution(tmp_path):
+    solution = example_solution_with_tables("F606W", 2, seed=3)
+    path = wfc3gwcs.save(solution, tmp_path / "fitted.asdf")
+    out = tmp_path / "table.png"
+    proc = subprocess.run([sys.executable, "-m", "wfc3gwcs", "plot", "table", "--chip", "2",
+                           "--solution", str(path), "-o", str(out), "--dpi", "40"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    zero = tmp_path / "zero.png"
+    subprocess.run([sys.executable, "-m", "wfc3gwcs", "plot", "table", "--chip", "2", "-o",
+                    str(zero), "--dpi", "40"], check=True, capture_output=True, timeout=300)
+    assert plt.imread(out).std() > plt.imread(zero).std()  # the fitted table is drawn
+    proc = subprocess.run([sys.executable, "-m", "wfc3gwcs", "plot", "table", "--filter",
+                           "F814W", "--solution", str(path), "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "pass --filter F606W" in proc.stderr

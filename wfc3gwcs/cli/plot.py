@@ -44,8 +44,31 @@ def add_parser(subparsers) -> None:
                    help="pam: normalisation (default relative: 1 at FITS (2072, 2046) of UVIS2)")
     p.add_argument("--image", type=Path, default=None,
                    help="residuals: the _flt/_flc file (default the bundled ibc301qrq header)")
+    p.add_argument("--solution", type=Path, action="append", default=[],
+                   help=("distortion/table/pam: an ASDF file written by wfc3gwcs.save (or"
+                         " 'wfc3gwcs export') holding a Solution to draw instead of the"
+                         " bundled one for its chip, e.g. with fitted tables; repeat for"
+                         " the other chip"))
     p.add_argument("--dpi", type=int, default=120, help="resolution of raster output")
     p.set_defaults(func=run)
+
+
+def load_solutions(paths: list[Path], filter: str) -> dict:
+    """Return ``{chip: Solution}`` read from ASDF ``paths`` (one per chip at most)."""
+    from ..asdf.files import load
+    from ..solution import Solution, normalize_filter
+
+    out = {}
+    for path in paths:
+        obj = load(path)
+        if not isinstance(obj, Solution):
+            raise ValueError(f"{path} holds a {type(obj).__name__}, not a Solution")
+        if obj.filter != normalize_filter(filter):
+            raise ValueError(f"{path} is a {obj.filter} solution; pass --filter {obj.filter}")
+        if obj.chip in out:
+            raise ValueError(f"two solutions given for chip {obj.chip}")
+        out[obj.chip] = obj
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,15 +80,16 @@ def run(args: argparse.Namespace) -> int:
     from .. import plotting
 
     chips = (1, 2) if args.chip == "both" else (int(args.chip),)
+    solutions = load_solutions(args.solution, args.filter)
     if args.kind == "distortion":
         fig = plotting.plot_distortion(args.filter, chips, args.component,
                                        step=args.step or 128.0,
-                                       magnification=args.magnification)
+                                       magnification=args.magnification, solutions=solutions)
     elif args.kind == "table":
-        fig = plotting.plot_table(args.filter, chips)
+        fig = plotting.plot_table(args.filter, chips, solutions=solutions)
     elif args.kind == "pam":
         fig = plotting.plot_pixel_area(args.filter, chips, units=args.units,
-                                       step=int(args.step or 8))
+                                       step=int(args.step or 8), solutions=solutions)
     else:
         if args.image is not None and not args.image.exists():
             raise OSError(f"no such image: {args.image}")
