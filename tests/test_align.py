@@ -207,3 +207,26 @@ def test_exposure_from_the_real_header_with_dict_inputs(rng):
     assert len(only) == 1 and rep1.n_used == 60
     with pytest.raises(ValueError, match="dicts with the same keys"):
         align(exposure, {"SCI,3": xy["SCI,2"]}, {"SCI,3": sky["SCI,2"]})
+
+
+def test_reported_uncertainties_match_the_scatter_of_repeated_fits(exposure):
+    """Monte Carlo: the std of fitted parameters over noise realisations is what is reported."""
+    rng = np.random.default_rng(7)
+    xys = [stars(rng, 80) for _ in exposure]
+    base = [tangent_coordinates(w, *xy) for w, xy in zip(exposure, xys, strict=True)]
+    fits, reported = [], []
+    for _ in range(40):
+        skies = []
+        for w, (xi, eta) in zip(exposure, base, strict=True):
+            n = xi.size
+            ra, dec = w.get_transform("tangent", "world")(xi + rng.normal(0, 2e-3, n),
+                                                          eta + rng.normal(0, 2e-3, n))
+            skies.append(SkyCoord(ra, dec, unit="deg"))
+        _, rep = align(exposure, xys, skies, fit="rscale", sigma=10.0)
+        fits.append([rep.parameters[k] for k in ("rotation_deg", "scale", "shift_xi_mas")])
+        reported.append([rep.uncertainties[k] for k in ("rotation_deg", "scale",
+                                                        "shift_xi_mas")])
+    scatter = np.std(fits, axis=0, ddof=1)
+    mean_reported = np.mean(reported, axis=0)
+    # 40 realisations: the sample std is good to ~11 % (1 sigma)
+    np.testing.assert_allclose(scatter / mean_reported, 1.0, atol=0.35)

@@ -13,8 +13,10 @@ For the pipeline of :func:`wfc3gwcs.build_wcs` that Jacobian factorises exactly:
 * ``s = 39.773 mas x VAFACTOR`` and ``r`` the pointing's scale ratio (the conformal
   meta -> tangent step; its rotation and parity do not change areas).
 
-The tangent-plane area equals the sky area to better than 1e-7 over the 162-arcsec field
-(the gnomonic projection's area distortion is ``1 + O(theta^2)``).
+The tangent-plane area equals the solid angle to better than 1e-6: the gnomonic
+projection scales areas by ``cos^3(theta)`` at a distance ``theta`` from the tangent point,
+``1 - 5e-7`` at the corners of the field (~120 arcsec away), far below the 7 % the map
+shows.
 
 Two normalisations are offered (``units``):
 
