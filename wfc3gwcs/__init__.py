@@ -10,6 +10,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .asdf.files import load, save
 from .astrometry import align, crossmatch, pixel_area_map
 from .calibration import export_gc_images, import_gc_images, self_calibrate
+from .catalog import correct, correct_catalog
 from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
@@ -34,6 +35,8 @@ __all__ = [
     "align",
     "build_wcs",
     "bundled_solution",
+    "correct",
+    "correct_catalog",
     "crossmatch",
     "distortion_model",
     "export_gc_images",

@@ -20,7 +20,7 @@ from ..models.lithographic import LithographicTable
 from ..models.polynomial import TERM_PARAMETERS
 from . import kernels
 
-__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "unfuse"]
+__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "unfuse"]
 
 #: Chains with a kernel: the distortion chain and its inverse.
 KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
@@ -180,6 +180,8 @@ class FusedChain(CompoundModel):
         return self["correction_inverse"].bounds_error
 
     def __call__(self, *args, **kwargs):
+        if len(args) == 2 and any(map(is_dask, args)) and not set(kwargs) - _CALL_KWARGS:
+            return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
         if len(args) != 2 or set(kwargs) - _CALL_KWARGS or not _plain(args):
             return super().__call__(*args, **kwargs)
         with_bbox = kwargs.get("with_bounding_box", False)
@@ -229,6 +231,25 @@ def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
         a, b = np.array(a, order="C"), np.array(b, order="C")
     shape = a.shape
     return np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1), shape
+
+
+def is_dask(a) -> bool:
+    """True for dask collections (checked by module, so dask need not be installed)."""
+    return type(a).__module__.split(".")[0] == "dask"
+
+
+def lazy_pair(func, a, b):
+    """Apply ``func(a_block, b_block) -> (u, v)`` chunk by chunk to dask arrays, lazily."""
+    import dask.array as da
+
+    a, b = da.broadcast_arrays(da.asarray(a, dtype=float), da.asarray(b, dtype=float))
+    b = b.rechunk(a.chunks)
+
+    def block(ab, bb):
+        return np.stack(func(ab, bb))
+
+    out = da.map_blocks(block, a, b, dtype=float, new_axis=0, chunks=((2,), *a.chunks))
+    return out[0], out[1]
 
 
 def _plain(args) -> bool:

@@ -32,6 +32,11 @@ from numba import njit, prange
 
 N_PARAMS = 38
 
+#: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the Table A polynomials over a chip:
+#: their second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1024**2 = 6e-6 /px), so 1e-4
+#: holds with a factor 10 to spare (checked by the tests for all 20 solutions).
+NEWTON_CURVATURE = 1e-4
+
 
 @njit(cache=True, inline="always")
 def _poly(c, o, u, v):
@@ -74,7 +79,7 @@ def _interval(nodes, start, count, v):
     return i0, i1, (v - nodes[i0]) * inv, inv
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _table(g, tx, ty, x, y, zx, zy):
     """Bilinear table values and Jacobian at (x, y) inside zones (zx, zy)."""
     _, xstart, xcount, xnodes, _, ystart, ycount, ynodes = g
@@ -162,6 +167,11 @@ def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
         if not (math.isfinite(sx) and math.isfinite(sy)):
             return x, y, False
         if abs(sx) < tol and abs(sy) < tol:
+            return x, y, True
+        # On the smooth polynomial Newton converges quadratically: the error left after a
+        # step s is below NEWTON_CURVATURE * s**2, so a step of 1e-3 px already leaves
+        # < 1e-10 px and the confirming step can be skipped.
+        if use_table is False and NEWTON_CURVATURE * (sx * sx + sy * sy) < tol:
             return x, y, True
     return x, y, False
 

@@ -5,8 +5,10 @@ other (inspectable, editable, what ASDF stores). Calling it (``wcs(x, y)``,
 ``pixel_to_world``, ``pixel_to_world_values``) or inverting it (``invert``,
 ``world_to_pixel``...) on plain numbers runs the whole chain ``detector -> world`` (or
 back) in one compiled pass that reads the current parameters off the step transforms.
-Anything else (Quantity inputs, extra keywords, a pipeline whose steps are not the ones
-:func:`~wfc3gwcs.wcs.build_wcs` makes) falls back to gwcs's own evaluation.
+Dask arrays give lazy dask arrays (chunk by chunk; ``pixel_to_world_values`` and
+``world_to_pixel_values`` too). Anything else (Quantity inputs, extra keywords, a pipeline
+whose steps are not the ones :func:`~wfc3gwcs.wcs.build_wcs` makes) falls back to gwcs's
+own evaluation.
 """
 
 from __future__ import annotations
@@ -16,7 +18,15 @@ from astropy.modeling import CompoundModel
 from gwcs import WCS
 
 from ..fast import kernels
-from ..fast.fused import PARALLEL_MIN, FusedChain, _parameter_objects, _values, flat_pair
+from ..fast.fused import (
+    PARALLEL_MIN,
+    FusedChain,
+    _parameter_objects,
+    _values,
+    flat_pair,
+    is_dask,
+    lazy_pair,
+)
 from ..models.inverse import EDGE_SLACK, ZONE_SLACK
 from .frames import FRAME_NAMES
 
@@ -119,6 +129,9 @@ class FastWCS(WCS):
         return np.array([x0, x1, y0, y1], dtype=float), True
 
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
+        if len(args) == 2 and not kwargs and any(map(is_dask, args)):
+            return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
+                                               fill_value=fill_value), *args)
         plan = None if kwargs or len(args) != 2 or not _plain(args) else self._fast_plan()
         if plan is None:
             return super().__call__(*args, with_bounding_box=with_bounding_box,
@@ -135,6 +148,9 @@ class FastWCS(WCS):
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
+        if len(args) == 2 and not kwargs and any(map(is_dask, args)):
+            return lazy_pair(lambda a, b: self.invert(a, b, with_bounding_box=with_bounding_box,
+                                                      fill_value=fill_value), *args)
         plan = None if kwargs or len(args) != 2 or not _plain(args) else self._fast_plan()
         if plan is None:
             return super().invert(*args, with_bounding_box=with_bounding_box,
