@@ -16,6 +16,7 @@ def test_correct_numpy_matches_distortion_model(rng):
     X, Y = wfc3gwcs.correct(x, y, filter="F814W", chip=2)
     Xm, Ym = wfc3gwcs.distortion_model("F814W", 2)(x, y)
     np.testing.assert_array_equal(X, Xm)
+    np.testing.assert_array_equal(Y, Ym)
     X1, _ = wfc3gwcs.correct(x + 1, y + 1, filter="F814W", chip=2, origin="1")
     np.testing.assert_allclose(X1, Xm, rtol=0, atol=1e-9)
 
@@ -28,7 +29,7 @@ def test_correct_dask_is_lazy_and_identical(rng):
         calls.append(block.size)  # runs only when the graph is computed
         return block
 
-    dx = da.from_array(x, chunks=30_000).map_blocks(source)
+    dx = da.from_array(x, chunks=30_000).map_blocks(source, meta=np.array((), dtype=float))
     dy = da.from_array(y, chunks=30_000)
     model = wfc3gwcs.distortion_model("F606W", 1)
     X, Y = wfc3gwcs.correct(dx, dy, filter="F606W", chip=1)
@@ -44,7 +45,7 @@ def test_models_and_wcs_take_dask_arrays_lazily(rng):
     dx, dy = da.from_array(x, chunks=20_000), da.from_array(y, chunks=20_000)
     model = wfc3gwcs.distortion_model("F438W", 2)
     X, Y = model(dx, dy)
-    assert isinstance(X, da.Array)
+    assert isinstance(X, da.Array) and isinstance(Y, da.Array)
     np.testing.assert_array_equal(X.compute(), model(x, y)[0])
     w = example_wcs()
     ra, dec = w(dx, dy)
@@ -54,8 +55,9 @@ def test_models_and_wcs_take_dask_arrays_lazily(rng):
     xi, yi = w.invert(ra, dec)
     assert isinstance(xi, da.Array)
     np.testing.assert_array_equal(xi.compute(), w.invert(ra_np, dec_np)[0])
+    np.testing.assert_array_equal(yi.compute(), w.invert(ra_np, dec_np)[1])
     rv, dv = w.pixel_to_world_values(dx, dy)
-    assert isinstance(rv, da.Array)
+    assert isinstance(rv, da.Array) and isinstance(dv, da.Array)
 
 
 def _catalog(rng, n=40_000):

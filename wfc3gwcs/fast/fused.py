@@ -248,7 +248,9 @@ def lazy_pair(func, a, b):
     def block(ab, bb):
         return np.stack(func(ab, bb))
 
-    out = da.map_blocks(block, a, b, dtype=float, new_axis=0, chunks=((2,), *a.chunks))
+    meta = np.empty((0,) * (a.ndim + 1))  # no trial call on empty blocks to infer it
+    out = da.map_blocks(block, a, b, dtype=float, new_axis=0, chunks=((2,), *a.chunks),
+                        meta=meta)
     return out[0], out[1]
 
 
