@@ -114,6 +114,11 @@ def test_single_wcs_and_clipping_of_outliers(rng):
         assert 0.7 * noise / math.sqrt(280) < err < 1.4 * noise / math.sqrt(270)
         assert abs(report.parameters[name] - true) < 4 * err
     assert 1.2 < report.rms_mas < 1.65  # 2-D rms of 1-mas-per-axis noise is sqrt(2)
+    # Detector residuals: the same vectors' lengths, converted at ~39.77 mas per pixel.
+    rx_px, ry_px = report.residuals_px[0]
+    rx_mas, ry_mas = report.residuals_mas[0]
+    ratio = np.hypot(rx_mas, ry_mas) / np.hypot(rx_px, ry_px)
+    assert np.all(np.abs(ratio[report.used[0]] / 39.773 - 1) < 0.06)  # local scale and skew
     assert isinstance(corrected, type(w))
 
 

@@ -81,6 +81,10 @@ class AlignmentFit:
     residuals_mas : list of (numpy.ndarray, numpy.ndarray)
         ``(dxi, deta)`` = reference minus corrected position of every star, mas, per WCS
         (NaN where the input was non-finite).
+    residuals_px : list of (numpy.ndarray, numpy.ndarray)
+        The same residuals on the detector: where the corrected WCS puts each reference
+        position, minus the measured position, in image pixels (astropy convention for the
+        positions; a difference does not depend on it), per WCS.
     iterations : int
         Fit-and-clip passes until the set of stars used stopped changing.
     """
@@ -98,6 +102,8 @@ class AlignmentFit:
     used: list[np.ndarray] = field(default_factory=list, repr=False)
     residuals_mas: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list,
                                                                 repr=False)
+    residuals_px: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list,
+                                                               repr=False)
     iterations: int = 0
 
     def as_dict(self) -> dict[str, Any]:
@@ -324,7 +330,7 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     need = {"shift": 3, "rscale": 4, "general": 6}[fit] if min_stars is None else min_stars
     need = max(int(need), math.ceil(n_par / 2) + 1)
 
-    pieces = []
+    pieces, inputs = [], []
     for i, (w, pxy, sky) in enumerate(zip(wcss, xys, radecs, strict=True)):
         x, y = _xy_pair(pxy, f"xy[{i}]")
         ra, dec = _radec_pair(sky, f"radec[{i}]")
@@ -335,6 +341,7 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         xi, eta = tangent_coordinates(w, x, y)
         xi_r, eta_r = w.get_transform("world", "tangent")(ra, dec)
         pieces.append((np.asarray(xi), np.asarray(eta), np.asarray(xi_r), np.asarray(eta_r)))
+        inputs.append((x, y, ra, dec))
     xi, eta, xi_r, eta_r = (np.concatenate([p[k] for p in pieces]) for k in range(4))
     finite = np.isfinite(xi) & np.isfinite(eta) & np.isfinite(xi_r) & np.isfinite(eta_r)
     n_in = int(finite.sum())
@@ -404,4 +411,7 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     )
     report = result.as_dict()
     corrected = [_corrected_copy(w, m, d, report) for w in wcss]
+    for w, (x, y, ra, dec) in zip(corrected, inputs, strict=True):
+        xr, yr = w.invert(ra, dec)
+        result.residuals_px.append((np.asarray(xr) - x, np.asarray(yr) - y))
     return (corrected[0] if single else corrected), result

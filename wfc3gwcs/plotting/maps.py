@@ -387,7 +387,9 @@ def plot_alignment_residuals(fit, xy: Sequence, *, magnification: float | None =
     xy : sequence of (x, y)
         The pixel positions given to ``align`` (astropy convention), one per WCS.
     magnification : float, optional
-        Arrow magnification (arrows are tangent-plane residuals converted to meta pixels).
+        Arrow magnification of the detector-pixel residuals
+        (:attr:`~wfc3gwcs.astrometry.AlignmentFit.residuals_px`: where the corrected WCS
+        puts each reference star, minus its measured position).
     labels : sequence of str, optional
         Panel titles.
 
@@ -398,20 +400,20 @@ def plot_alignment_residuals(fit, xy: Sequence, *, magnification: float | None =
     """
     if len(xy) != len(fit.used):
         raise ValueError(f"give the {len(fit.used)} xy lists passed to align, got {len(xy)}")
-    px = fit.rms_mas / fit.rms_px if fit.rms_px > 0 else 39.773
     fig, axes = _figure(len(xy))
     step = 256.0
-    vmax = max(float(np.nanmax(np.hypot(r[0], r[1])[u] / px)) if u.any() else 0.0
-               for r, u in zip(fit.residuals_mas, fit.used, strict=True))
+    lengths = np.concatenate([np.hypot(r[0], r[1])[u] for r, u in zip(fit.residuals_px,
+                                                                      fit.used, strict=True)])
+    lengths = lengths[np.isfinite(lengths)]
+    typical = float(np.percentile(lengths, 95)) if lengths.size else 0.0
     if magnification is None:
-        magnification = _nice(step / vmax) if vmax > 0 else 1.0
-    for i, (ax, (x, y), (rx, ry), used) in enumerate(zip(axes, xy, fit.residuals_mas,
+        magnification = _nice(step / typical) if typical > 0 else 1.0
+    for i, (ax, (x, y), (rx, ry), used) in enumerate(zip(axes, xy, fit.residuals_px,
                                                          fit.used, strict=True)):
         x = np.ravel(np.asarray(x, float)) + PAPER_MINUS_ASTROPY
         y = np.ravel(np.asarray(y, float)) + PAPER_MINUS_ASTROPY
-        ax.quiver(x[used], y[used], rx[used] / px * magnification,
-                  ry[used] / px * magnification, angles="xy", scale_units="xy", scale=1.0,
-                  width=0.0022)
+        ax.quiver(x[used], y[used], rx[used] * magnification, ry[used] * magnification,
+                  angles="xy", scale_units="xy", scale=1.0, width=0.0022)
         ax.plot(x[~used], y[~used], "x", color="red", ms=5, label="rejected")
         ax.set_xlim(0, _NX)
         ax.set_ylim(0, _NY)
@@ -421,6 +423,6 @@ def plot_alignment_residuals(fit, xy: Sequence, *, magnification: float | None =
         ax.set_title(labels[i] if labels else f"WCS {i}", fontsize=9, loc="right")
     fig.suptitle(
         f"alignment '{fit.fit}': rms {fit.rms_mas:.3f} mas over {fit.n_used} stars,"
-        f" {fit.n_rejected} rejected; (xi, eta) residual arrows x {magnification:g}",
+        f" {fit.n_rejected} rejected (x); detector residual arrows x {magnification:g}",
         fontsize=10)
     return fig
