@@ -84,6 +84,7 @@ def test_rscale_recovers_a_changed_pointing(exposure, rng):
     xys = [stars(rng) for _ in truth]
     skies = [t.pixel_to_world(*xy) for t, xy in zip(truth, xys, strict=True)]
     corrected, report = align(exposure, xys, skies, fit="rscale")
+    assert report.n_rejected == 0  # second-order projection residue is not clipped
     # orientation +0.01 deg: position angles grow, so the rotation (east -> north) is -0.01.
     assert report.parameters["rotation_deg"] == pytest.approx(-0.01, abs=2e-6)
     assert report.parameters["scale"] == pytest.approx(1 + 2e-5, abs=1e-8)

@@ -35,7 +35,7 @@ import numpy as np
 from astropy.coordinates import SkyCoord
 from gwcs import WCS
 
-__all__ = ["FIT_MODELS", "AlignmentFit", "align", "tangent_coordinates"]
+__all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "align", "tangent_coordinates"]
 
 #: The fit models and their parameter names (the basic, linear parameters).
 FIT_MODELS: dict[str, tuple[str, ...]] = {
@@ -44,8 +44,10 @@ FIT_MODELS: dict[str, tuple[str, ...]] = {
     "general": ("a11", "a12", "a21", "a22", "dxi", "deta"),
 }
 
-#: Residuals below this (arcsec) are never clipped: they are rounding error.
-_CLIP_FLOOR_ARCSEC = 1e-9
+#: Default clipping floor, mas: residuals smaller than this are never clipped (far below
+#: any measurement error; keeps near-exact fits from clipping their own rounding or
+#: second-order projection residue).
+CLIP_FLOOR_MAS = 0.01
 
 
 @dataclass(frozen=True)
@@ -245,8 +247,8 @@ def _corrected_copy(wcs: WCS, matrix: np.ndarray, shift: np.ndarray, report: dic
 
 
 def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: float = 3.0,
-          maxiter: int = 10, min_stars: int | None = None
-          ) -> tuple[WCS | list[WCS], AlignmentFit]:
+          maxiter: int = 10, min_stars: int | None = None,
+          clip_floor_mas: float = CLIP_FLOOR_MAS) -> tuple[WCS | list[WCS], AlignmentFit]:
     """Refit the tangent-plane correction of one exposure to matched reference positions.
 
     Parameters
@@ -275,6 +277,9 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     min_stars : int, optional
         Fewest stars accepted, before and after clipping (default 3 for ``shift``, 4 for
         ``rscale``, 6 for ``general``: at least twice as many equations as parameters).
+    clip_floor_mas : float
+        Residuals within this many mas of the median are never clipped (default 0.01 mas,
+        far below any measurement error).
 
     Returns
     -------
@@ -373,7 +378,7 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         for r in (rx, ry):
             med = np.median(r[use])
             mad = 1.4826 * np.median(np.abs(r[use] - med))
-            limit = max(sigma * mad, _CLIP_FLOOR_ARCSEC)
+            limit = max(sigma * mad, clip_floor_mas * 1e-3)
             with np.errstate(invalid="ignore"):
                 new_use &= np.abs(r - med) <= limit
         if int(new_use.sum()) < need:
