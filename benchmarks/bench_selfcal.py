@@ -33,6 +33,8 @@ def main() -> None:
     parser.add_argument("--scheduler", default="threads", help="threads, sync or distributed")
     parser.add_argument("--bright", type=float, default=-13.0, help="bright-star mag limit")
     parser.add_argument("--verbose", action="store_true", help="log every iteration")
+    parser.add_argument("--deconvolve", action="store_true",
+                        help="deconvolve=True: node values from inverting the cell averages")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(asctime)s %(message)s")
@@ -59,7 +61,8 @@ def main() -> None:
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = self_calibrate(sim.catalogs, scheduler=scheduler)
+        res = self_calibrate(sim.catalogs, scheduler=scheduler,
+                             deconvolve=args.deconvolve)
     t_cal = time.perf_counter() - t0
     chip_iters = [d for d in res.diagnostics if d.stage == "chip"]
     print(f"self_calibrate ({args.scheduler}): {t_cal:.1f} s, {len(chip_iters)} chip iterations "

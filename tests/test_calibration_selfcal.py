@@ -325,3 +325,24 @@ def test_filter_offset_from_undithered_pairs(tiny):
         cat = tiny.catalogs[1].copy()
         cat["star"] += 10**7
         filter_offset([(tiny.catalogs[0], cat)], off, ref)
+
+
+def test_table_estimators_noiseless():
+    # Noiseless, truth tables with jumps: inverting the cell averaging (deconvolve=True)
+    # converges to the true table; the paper's rule (median -> grid point) is biased by the
+    # table's curvature and edge gradients (measured 1.5e-3 px rms on the simulator's
+    # smooth segments), below the noise of a real data set (~2e-3 px per node here).
+    sim = simulate(SimulationConfig.small(n_stars=40000).noiseless())
+    errors = {}
+    for deconvolve in (True, False):
+        res = self_calibrate(sim.catalogs, initial=sim.truth, min_stars=10,
+                             deconvolve=deconvolve, linear_iterations=1)
+        err = []
+        for chip in (1, 2):
+            well = ~res.refused[chip]
+            for name in ("table_x", "table_y"):
+                d = (getattr(res.solutions[chip], name) - getattr(sim.truth[chip], name))[well]
+                err.append(np.sqrt(np.mean(d**2)))
+        errors[deconvolve] = max(err)
+    assert errors[True] < 2e-4, errors
+    assert 5e-4 < errors[False] < 2.5e-3, errors

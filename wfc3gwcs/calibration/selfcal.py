@@ -34,12 +34,15 @@ times. Every exposure overlaps others on both chips, which is what ties chip[2] 
 Optionally ``SCALE`` relative to a reference filter's master frame (Sect. 5.2);
 :func:`filter_offset` gives ``DX, DY`` from undithered exposure pairs (Sect. 5.3).
 
-Table node values. The paper assigns each cell's clipped median to its grid point; where the
-grid point is moved to a cell edge (lithographic lines, detector edges) that value belongs to
-the cell *centre*, a bias of the table gradient times half a cell. With ``deconvolve=True``
-(default) the cell medians are instead treated as cell averages of the bilinear table and
-the node increments solved from them (a separable 1-D inversion per zone); the fixed point of
-the iteration is then the true table. ``deconvolve=False`` is the paper's literal rule.
+Table node values. The paper (default, ``deconvolve=False``) assigns each cell's clipped
+median of the residuals from the polynomial to the cell's grid point. A median is a cell
+*average*, so this is biased where the table curves inside a cell, and where the grid point
+is moved to a cell edge (lithographic lines, detector edges) by the table's gradient times
+half a cell. With ``deconvolve=True`` the medians are treated as cell averages of the
+bilinear table and node *increments* solved from them (a separable 1-D inversion per zone):
+the fixed point is then the true table, at the price of amplifying the noise of
+checkerboard-like patterns (x2.4 per node). On tables that are smooth inside a segment (as
+the simulator's) the paper's rule is the more accurate of the two.
 
 Catalog positions are in the astropy convention (centre of the first pixel at 0) by default
 (``origin="0"``); everything inside the solution and the master frame is in the paper's
@@ -576,7 +579,7 @@ def self_calibrate(
     *,
     origin: str | int = "0",
     fit_tables: bool = True,
-    deconvolve: bool = True,
+    deconvolve: bool = False,
     max_iterations: int = 20,
     tolerance: float = 2e-4,
     linear_iterations: int = 6,
@@ -614,8 +617,9 @@ def self_calibrate(
         Fit the look-up tables (default); if False only the polynomial is iterated and the
         initial tables are kept.
     deconvolve : bool
-        Turn cell medians into node values by inverting the cell averaging (default, see the
-        module docstring); False assigns each median to its grid point as in the paper.
+        False (default): each cell's median is its grid point's value, as in the paper;
+        True: node values from inverting the cell averaging (unbiased, noisier; see the
+        module docstring).
     max_iterations, tolerance : int, float
         The chip stage stops when the rms change of the correction over either chip is
         below ``tolerance`` pixels; a :class:`ConvergenceWarning` if ``max_iterations`` is
