@@ -1,0 +1,141 @@
+"""The fast path gives the composable chain's numbers, and is what users get by default."""
+
+import astropy.units as u
+import numpy as np
+import pytest
+from astropy.coordinates import SkyCoord
+from gwcs import WCS
+
+import wfc3gwcs
+from wfc3gwcs.examples import example_model, example_wcs, full_chip_grid
+from wfc3gwcs.fast import FusedChain, fuse, unfuse
+from wfc3gwcs.fast.fused import PARALLEL_MIN
+from wfc3gwcs.fast.kernels import NEWTON_CURVATURE
+from wfc3gwcs.solution import bundled_solution
+from wfc3gwcs.wcs.fastwcs import FastWCS
+
+GRID = full_chip_grid(step=37)
+
+
+def plain_inverse(model: FusedChain):
+    return unfuse(model.inverse)
+
+
+@pytest.mark.parametrize("tables", [False, True])
+def test_fused_chain_equals_composable_chain(filter_chip, tables):
+    model = example_model(*filter_chip, tables=tables)
+    assert isinstance(model, FusedChain) and isinstance(model.inverse, FusedChain)
+    x, y = GRID
+    X, Y = model(x, y)
+    Xp, Yp = unfuse(model)(x, y)
+    assert np.abs(X - Xp).max() < 1e-9 and np.abs(Y - Yp).max() < 1e-9
+    xi, yi = model.inverse(X, Y)
+    xp, yp = plain_inverse(model)(X, Y)
+    assert np.abs(xi - xp).max() < 1e-9 and np.abs(yi - yp).max() < 1e-9
+
+
+def test_parallel_and_serial_kernels_agree():
+    model = example_model("F775W", 2, tables=True)
+    x, y = full_chip_grid(step=9)
+    assert x.size > PARALLEL_MIN
+    X, Y = model(x, y)
+    Xs = np.array([model(a, b)[0] for a, b in zip(x.ravel()[:300], y.ravel()[:300],
+                                                    strict=True)])
+    np.testing.assert_array_equal(Xs, X.ravel()[:300])
+
+
+def test_parameter_edits_are_honoured():
+    model = wfc3gwcs.distortion_model("F606W", 2)
+    before = model(100.0, 200.0)
+    model["poly_x"].c2_0 = 20.0
+    model["chip2_to_chip1"].translation = [5.0, 2073.0]
+    after = model(100.0, 200.0)
+    assert after != before
+    assert after == pytest.approx(unfuse(model)(100.0, 200.0), abs=1e-9)
+
+
+def test_fuse_refuses_unknown_kinds_and_falls_back_for_quantities():
+    plain = unfuse(wfc3gwcs.distortion_model("F606W", 1))
+    with pytest.raises(ValueError, match="kind must be one of"):
+        fuse("sky", plain)
+    model = fuse("distortion", plain)
+    # Quantities go to the generic compound evaluation: the same outcome as the plain chain.
+    outcomes = []
+    for m in (model, plain):
+        try:
+            outcomes.append(m(10 * u.pix, 20 * u.pix))
+        except u.UnitsError as err:
+            outcomes.append(type(err))
+    assert outcomes[0] == outcomes[1]
+    assert model(np.float32(10), 20) == pytest.approx(plain(10.0, 20.0), abs=1e-9)
+
+
+def test_newton_curvature_bound_holds_for_every_solution():
+    # |Hessian of the correction| / (2 min |Jacobian|) over the chip, for all 20 solutions.
+    y, x = np.mgrid[0:2051:64, 0:4097:64].astype(float)
+    h = 1.0
+    worst = 0.0
+    for name in wfc3gwcs.FILTERS:
+        for chip in (1, 2):
+            corr = wfc3gwcs.distortion.correction_model(bundled_solution(name, chip),
+                                                          bounds_error=False)
+            xs, ys = np.clip(x, h, 4096 - h), np.clip(y, h, 2051 - h)
+            f = [np.array(corr(xs + dx, ys + dy)) for dx, dy in
+                 [(h, 0), (-h, 0), (0, h), (0, -h), (0, 0), (h, h), (-h, -h), (h, -h),
+                  (-h, h)]]
+            fxx = (f[0] + f[1] - 2 * f[4]) / h**2
+            fyy = (f[2] + f[3] - 2 * f[4]) / h**2
+            fxy = (f[5] + f[6] - f[7] - f[8]) / (4 * h**2)
+            hess = np.sqrt(fxx**2 + fyy**2 + 2 * fxy**2).max()
+            jac_min = 1 - 0.1  # the correction's Jacobian is I + (< 0.08)
+            worst = max(worst, hess / (2 * jac_min))
+    assert worst < NEWTON_CURVATURE / 5
+
+
+def test_build_wcs_is_fast_and_equals_plain_gwcs():
+    w = example_wcs("F814W", 2)
+    assert isinstance(w, FastWCS)
+    x, y = GRID
+    ra, dec = w(x, y)
+    ra_p, dec_p = WCS.__call__(w, x, y)
+    sep = np.hypot((ra - ra_p) * np.cos(np.radians(dec)), dec - dec_p) * 3.6e6 / 39.773
+    # the sky in float64 degrees resolves ~3e-9 px: this is that floor, not a difference
+    assert np.nanmax(sep) < 2e-8
+    xi, yi = w.invert(ra, dec)
+    xp, yp = WCS.invert(w, ra, dec)
+    assert np.nanmax(np.abs(xi - xp)) < 1e-7 and np.nanmax(np.abs(yi - yp)) < 1e-7
+    assert np.nanmax(np.abs(xi - x)) < 1e-6
+
+
+def test_fast_wcs_outside_image_is_nan_in_both():
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    ra, dec = w([-1.0, 50.0, 199.6], [10.0, 50.0, 10.0])
+    assert np.isnan(ra[[0, 2]]).all() and np.isnan(dec[[0, 2]]).all()
+    assert np.isfinite([ra[1], dec[1]]).all()
+    full = example_wcs()
+    r, d = full(50.0 + 1000.0, 50.0 + 500.0)  # the same pixel on the full chip
+    assert (r, d) == pytest.approx((ra[1], dec[1]), abs=1e-12)
+    x, y = w.invert(*full([10.0, 1100.0], [10.0, 550.0]))
+    assert np.isnan([x[0], y[0]]).all()
+    assert (x[1], y[1]) == pytest.approx((100.0, 50.0), abs=1e-6)
+    assert w(-1.0, 10.0, with_bounding_box=False)[0] == pytest.approx(
+        full(999.0, 510.0)[0], abs=1e-12)
+
+
+def test_world_to_pixel_near_the_pole():
+    # gwcs's own invert filters by the footprint's RA/Dec range, which fails when the
+    # pole is on the image; the fused inverse needs no such filter.
+    w = example_wcs(ra=10.0, dec=90.0, orientation=0.0)
+    x, y = np.array([100.0, 2000.0, 4000.0]), np.array([100.0, 1000.0, 2000.0])
+    sky = w.pixel_to_world(x, y)
+    assert isinstance(sky, SkyCoord)
+    xi, yi = w.world_to_pixel(sky)
+    assert np.abs(xi - x).max() < 1e-6 and np.abs(yi - y).max() < 1e-6
+
+
+def test_quantity_inputs_fall_back_to_gwcs():
+    w = example_wcs()
+    ra, dec = w(100 * u.pix, 200 * u.pix)
+    r2, d2 = w(100.0, 200.0)
+    assert u.Quantity(ra, u.deg).value == pytest.approx(r2, abs=1e-10)
+    assert u.Quantity(dec, u.deg).value == pytest.approx(d2, abs=1e-10)
