@@ -39,9 +39,8 @@ def test_parallel_and_serial_kernels_agree():
     x, y = full_chip_grid(step=9)
     assert x.size > PARALLEL_MIN
     X, Y = model(x, y)
-    Xs = np.array([model(a, b)[0] for a, b in zip(x.ravel()[:300], y.ravel()[:300],
-                                                    strict=True)])
-    np.testing.assert_array_equal(Xs, X.ravel()[:300])
+    pairs = [model(a, b) for a, b in zip(x.ravel()[:300], y.ravel()[:300], strict=True)]
+    np.testing.assert_array_equal(np.array(pairs), np.stack([X.ravel(), Y.ravel()])[:, :300].T)
 
 
 def test_parameter_edits_are_honoured():
