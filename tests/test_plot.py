@@ -97,6 +97,9 @@ def test_pixel_area_map_image_is_the_map():
     fig = plotting.plot_pixel_area("F606W", 2, step=32, contours=False)
     data = fig.axes[0].images[0].get_array()
     np.testing.assert_allclose(data, pixel_area_map("F606W", 2, step=32))
+    # sample centres at paper (i * 32 + 0.5): extent starts half a step before pixel 0.5
+    x_lo, x_hi, _, _ = fig.axes[0].images[0].get_extent()
+    assert (x_lo, x_hi) == (0.5 - 16, 0.5 - 16 + 128 * 32)
     assert "max/min - 1" in fig._suptitle.get_text()
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,10 @@ from ..conventions import CHIP_SHAPE_XY, PAPER_MINUS_ASTROPY
 from ..models.lithographic import LithographicGrid, LithographicTable
 from ..models.polynomial import normalised_polynomial
 from ..solution import Solution, bundled_solution, normalize_chip, normalize_filter
+
+if TYPE_CHECKING:  # matplotlib is an optional dependency, imported when drawing
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = [
     "COMPONENTS",
@@ -82,7 +87,8 @@ def _cell_centres(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
 
 
 def component_vectors(filter: str, chip: int, component: str = "correction", *,
-                      step: float | None = 128.0, solution: Solution | None = None):
+                      step: float | None = 128.0, solution: Solution | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(x, y, dx, dy)`` of a component of the correction on a grid.
 
     ``x, y`` are the centres of square cells of ``step`` pixels or, with ``step=None``, the
@@ -120,7 +126,7 @@ def component_vectors(filter: str, chip: int, component: str = "correction", *,
     return x, y, np.asarray(dx, float), np.asarray(dy, float)
 
 
-def draw_lithographic_lines(ax, chip: int, *, cells: bool = False, color: str = "red",
+def draw_lithographic_lines(ax: Axes, chip: int, *, cells: bool = False, color: str = "red",
                             **kwargs) -> None:
     """Draw the lithographic lines of ``chip`` (Sect. 3) on ``ax`` (paper convention).
 
@@ -153,8 +159,12 @@ def _chip_axes(ax, chip: int, label: bool = True) -> None:
 def plot_distortion(filter: str = "F606W", chip: int | Sequence[int] = (1, 2),
                     component: str = "correction", *, step: float | None = 128.0,
                     magnification: float | None = None,
-                    solutions: dict[int, Solution] | None = None, cells: bool = False):
+                    solutions: dict[int, Solution] | None = None, cells: bool = False
+                    ) -> Figure:
     """Vector map of one component of the correction, lithographic lines in red.
+
+    Axes are raw detector pixels in the paper's convention (centre of pixel (1, 1) at
+    (0.5, 0.5)); arrows point from the raw to the corrected position (magnified).
 
     Parameters
     ----------
@@ -214,8 +224,12 @@ def _cell_edges(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
 
 
 def plot_table(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *,
-               solutions: dict[int, Solution] | None = None, vmax: float | None = None):
+               solutions: dict[int, Solution] | None = None, vmax: float | None = None
+               ) -> Figure:
     """Look-up-table values per cell (left: x, right: y), lithographic lines in red.
+
+    Axes are raw detector pixels in the paper's convention; each cell is coloured with the
+    value of its grid point (dots), in pixels.
 
     ``solutions`` (``{chip: Solution}``) replaces the bundled, all-zero tables. The colour
     scale is symmetric, ``+/- vmax`` pixels (default: the largest absolute value).
@@ -256,8 +270,12 @@ def plot_table(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *,
 
 def plot_pixel_area(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *,
                     units: str = "relative", step: int = 8,
-                    solutions: dict[int, Solution] | None = None, contours: bool = True):
+                    solutions: dict[int, Solution] | None = None, contours: bool = True
+                    ) -> Figure:
     """Pixel area map of the chips, one colour scale, with contours.
+
+    Axes are detector pixels in the paper's convention (the map's sample ``[j, i]``, at
+    astropy ``(i * step, j * step)``, is drawn at paper ``(i * step + 0.5, j * step + 0.5)``).
 
     ``units`` and the normalisation are those of
     :func:`wfc3gwcs.astrometry.pixel_area_map` (default ``"relative"``: 1 at FITS
@@ -279,8 +297,11 @@ def plot_pixel_area(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *
     image = None
     for ax, c in zip(axes, chips, strict=True):
         m = maps[c]
-        image = ax.imshow(m, origin="lower", extent=(0, _NX, 0, _NY), vmin=lo, vmax=hi,
-                          cmap="viridis", interpolation="nearest")
+        # sample [j, i] is astropy (i * step, j * step) = paper (i * step + 0.5, ...)
+        x0 = PAPER_MINUS_ASTROPY - step / 2
+        image = ax.imshow(m, origin="lower", vmin=lo, vmax=hi, cmap="viridis",
+                          interpolation="nearest",
+                          extent=(x0, x0 + m.shape[1] * step, x0, x0 + m.shape[0] * step))
         if contours:
             ys = np.arange(m.shape[0]) * step + PAPER_MINUS_ASTROPY
             xs = np.arange(m.shape[1]) * step + PAPER_MINUS_ASTROPY
@@ -298,7 +319,7 @@ def plot_pixel_area(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *
     return fig
 
 
-def pointing_residuals(path_or_hdulist=None, *, step: int = 128, exposure=None):
+def pointing_residuals(path_or_hdulist=None, *, step: int = 128, exposure=None) -> dict:
     """Header WCS minus our WCS, in image pixels, over a grid on each chip of an exposure.
 
     Parameters
@@ -349,7 +370,8 @@ def pointing_residuals(path_or_hdulist=None, *, step: int = 128, exposure=None):
 
 
 def plot_pointing_residuals(path_or_hdulist=None, *, step: int = 128,
-                            magnification: float | None = None, exposure=None):
+                            magnification: float | None = None,
+                            exposure=None) -> Figure:
     """Vector map of the header WCS minus our WCS over both chips (see
     :func:`pointing_residuals`), with the rms and max in pixels per chip.
 
@@ -377,7 +399,7 @@ def plot_pointing_residuals(path_or_hdulist=None, *, step: int = 128,
 
 
 def plot_alignment_residuals(fit, xy: Sequence, *, magnification: float | None = None,
-                             labels: Sequence[str] | None = None):
+                             labels: Sequence[str] | None = None) -> Figure:
     """Residuals of :func:`wfc3gwcs.astrometry.align`, on the detector of each WCS.
 
     Parameters
