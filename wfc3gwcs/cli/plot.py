@@ -13,6 +13,7 @@ Kinds:
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 KINDS: tuple[str, ...] = ("distortion", "table", "pam", "residuals")
@@ -72,7 +73,12 @@ def load_solutions(paths: list[Path], filter: str) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        print("wfc3gwcs plot: error: matplotlib is not installed; pip install"
+              " 'wfc3gwcs[plot]' (or matplotlib)", file=sys.stderr)
+        return 2
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
