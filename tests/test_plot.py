@@ -172,3 +172,13 @@ def test_cli_plot_table_from_a_saved_solution(tmp_path):
                            "F814W", "--solution", str(path), "-o", str(out)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2 and "pass --filter F606W" in proc.stderr
+
+
+def test_cli_without_matplotlib_says_so(tmp_path):
+    code = ("import sys; sys.modules['matplotlib'] = None\n"
+            "from wfc3gwcs.cli import main\n"
+            f"sys.exit(main(['plot', 'pam', '-o', {str(tmp_path / 'p.png')!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 2 and "matplotlib is not installed" in proc.stderr
+    assert not (tmp_path / "p.png").exists()
