@@ -582,7 +582,7 @@ def self_calibrate(
     deconvolve: bool = False,
     max_iterations: int = 20,
     tolerance: float = 2e-4,
-    linear_iterations: int = 6,
+    linear_iterations: int = 10,
     min_stars: int = 30,
     min_measurements: int = 3,
     min_exposures: int = 3,
@@ -625,7 +625,8 @@ def self_calibrate(
         below ``tolerance`` pixels; a :class:`ConvergenceWarning` if ``max_iterations`` is
         reached first.
     linear_iterations : int
-        Iterations of the chip[2]-to-chip[1] stage (both chips present).
+        Maximum iterations of the chip[2]-to-chip[1] stage (both chips present; it stops
+        when the terms move chip[2] by less than ``tolerance`` anywhere).
     min_stars : int
         Cells with fewer measurements are not updated (:class:`SparseCellWarning`).
     min_measurements : int
@@ -830,6 +831,8 @@ def self_calibrate(
         # Start from the initial chip[2]-to-chip[1] terms; each iteration fits one conformal
         # map per exposure to both chips and the 6 affine terms by least squares.
         joint = _affine_from_linear_terms(solutions[2].linear)
+        lin_x: list[np.ndarray] = []
+        lin_f: list[np.ndarray] = []
         for it in range(1, linear_iterations + 1):
             t0 = time.perf_counter()
             cols, params = run_tasks(joint)
@@ -850,7 +853,17 @@ def self_calibrate(
             gx, gy = _grid_points(256)
             change = float(np.abs(
                 (new_joint - joint) @ np.stack([gx, gy, np.ones_like(gx)])).max())
-            joint = new_joint
+            # Anderson acceleration of the 6 terms (the alternation with the frames is slow).
+            lin_x.append(joint.ravel())
+            lin_f.append(new_joint.ravel())
+            if accelerate and len(lin_x) >= 2:
+                g = np.array(lin_f[-accelerate_memory - 1:]) - np.array(
+                    lin_x[-accelerate_memory - 1:])
+                f = np.array(lin_f[-accelerate_memory - 1:])
+                gamma, *_ = np.linalg.lstsq(np.diff(g, axis=0).T, g[-1], rcond=1e-12)
+                joint = (f[-1] - np.diff(f, axis=0).T @ gamma).reshape(2, 3)
+            else:
+                joint = new_joint
             frame_state["threshold"] = clip_sigma
             diag = IterationDiagnostics(
                 it, "linear", float(np.percentile(np.abs(rx[good]), 68.27)),
@@ -862,6 +875,8 @@ def self_calibrate(
                      "change %.2e px", filt, it, diag.rms_x, diag.rms_y, change)
             if progress is not None:
                 progress(diag)
+            if change < tolerance:
+                break
         lin = _linear_terms_from_affine(joint, scale, DX, DY)
     else:
         lin = lin0
