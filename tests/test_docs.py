@@ -63,3 +63,11 @@ def test_pytest_config_runs_the_notebooks():
     for package in ("nbmake", "ipykernel", "matplotlib", "sphinx", "myst-nb", "numpydoc",
                     "furo"):
         assert package in test_extra, package
+
+
+def test_api_page_covers_the_public_api():
+    import wfc3gwcs
+
+    api = (DOCS / "api.md").read_text()
+    missing = [n for n in wfc3gwcs.__all__ if n != "__version__" and f"wfc3gwcs.{n}" not in api]
+    assert not missing, f"public names not in docs/api.md: {missing}"
