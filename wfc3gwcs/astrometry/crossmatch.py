@@ -51,7 +51,8 @@ def _offset_mode(coords: SkyCoord, catalog: SkyCoord, search_radius: u.Quantity,
         return u.Quantity([0.0, 0.0], u.arcsec)
     east, north = coords[i1].spherical_offsets_to(catalog[i2])
     e, n = east.to_value(u.arcsec), north.to_value(u.arcsec)
-    r, b = search_radius.to_value(u.arcsec), bin_size.to_value(u.arcsec)
+    r = search_radius.to_value(u.arcsec)
+    b = max(bin_size.to_value(u.arcsec), r / 500.0)  # at most 1000 x 1000 cells
     nb = max(int(np.ceil(2 * r / b)), 1)
     hist, ex, ey = np.histogram2d(e, n, bins=nb, range=[[-r, r], [-r, r]])
     k = np.unravel_index(np.argmax(hist), hist.shape)
@@ -76,9 +77,10 @@ def crossmatch(coords: SkyCoord, catalog: SkyCoord, *,
         Largest accepted separation of a pair, after the offset is removed.
     search_radius : Quantity, optional
         If given, first find the common offset of ``catalog`` relative to ``coords`` (the
-        densest cell, ``max_separation`` wide, of the offsets of all pairs closer than
-        ``search_radius``) and match after removing it. Use it when the WCS may be off by
-        more than ``max_separation``.
+        densest cell, ``max_separation`` wide but at least ``search_radius / 500``, of the
+        offsets of all pairs closer than ``search_radius``, refined by the median of the
+        offsets in that cell and its neighbours) and match after removing it. Use it when
+        the WCS may be off by more than ``max_separation``.
 
     Returns
     -------

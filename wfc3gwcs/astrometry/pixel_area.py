@@ -191,7 +191,10 @@ def pixel_area_map(filter: str, chip: int, *, solution: Solution | None = None,
     -------
     numpy.ndarray
         Shape ``(ceil(2051/step), ceil(4096/step))``; element ``[j, i]`` is the pixel at
-        astropy ``(x, y) = (i * step, j * step)`` (centre of the first pixel at 0).
+        full-chip astropy ``(x, y) = (i * step, j * step)`` (centre of the first pixel at
+        0). For a subarray image of shape ``(ny, nx)`` with offsets ``LTV1, LTV2`` (image
+        pixel = full-chip pixel + LTV), its map is
+        ``full[-LTV2:-LTV2 + ny, -LTV1:-LTV1 + nx]`` of the ``step=1`` map.
     """
     if int(step) < 1:
         raise ValueError(f"step must be a positive integer, got {step!r}")
