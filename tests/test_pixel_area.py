@@ -125,3 +125,17 @@ def test_bad_arguments():
     with pytest.raises(ValueError, match="solution is for F606W chip 1"):
         distortion_jacobian("F606W", 2, 1.0, 1.0,
                             solution=wfc3gwcs.bundled_solution("F606W", 1))
+
+
+def test_subarray_slice_of_the_full_map():
+    """The docstring's slicing rule: a subarray's areas through its own WCS."""
+    ltv = (-1200.0, -300.0)
+    shape = (512, 512)
+    w = wfc3gwcs.build_wcs("F606W", 1, wfc3gwcs.Pointing(201.69, -47.48, 149.75),
+                           shape=shape, ltv=ltv)
+    full = pixel_area_map("F606W", 1, units="arcsec2")
+    sub = full[300:300 + 512, 1200:1200 + 512]
+    xi, yi = np.array([0.0, 100.0, 511.0]), np.array([0.0, 400.0, 511.0])
+    j = finite_difference_jacobian(w.get_transform("detector", "tangent"), xi, yi, 0.01)
+    measured = np.abs(j[0] * j[3] - j[1] * j[2])
+    np.testing.assert_allclose(sub[yi.astype(int), xi.astype(int)], measured, rtol=1e-8)
