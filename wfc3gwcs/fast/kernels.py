@@ -187,7 +187,7 @@ def _snap(edges, z, v, slack):
     return v, inside
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_slack,
                    edge_slack):
     # q: inverse affines (to_meta^-1 then chip2_to_chip1^-1), 12 values.
@@ -195,10 +195,13 @@ def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_
     y1 = q[2] * X + q[3] * Y + q[5]
     xc = q[6] * x1 + q[7] * y1 + q[10]
     yc = q[8] * x1 + q[9] * y1 + q[11]
-    u = (xc + p[2]) * p[4]
-    v = (yc + p[3]) * p[5]
-    x0 = xc - _poly(p, 6, u, v)
-    y0 = yc - _poly(p, 16, u, v)
+    # Seed: four fixed-point steps x <- xc - P(x) (each ~15x closer, ~1 ns each), so that one
+    # Newton step (~15 ns) almost always suffices.
+    x0, y0 = xc, yc
+    for _ in range(4):
+        u = (x0 + p[2]) * p[4]
+        v = (y0 + p[3]) * p[5]
+        x0, y0 = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
     x0, y0, ok = _newton(p, g, tx, ty, False, 0, 0, xc, yc, x0, y0, tol, max_iter)
     if not ok:
         return np.nan, np.nan, False
