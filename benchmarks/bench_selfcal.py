@@ -3,6 +3,8 @@
     .venv/bin/python benchmarks/bench_selfcal.py                 # large configuration
     .venv/bin/python benchmarks/bench_selfcal.py --config small  # the CI configuration
     .venv/bin/python benchmarks/bench_selfcal.py --n-stars 400000 --dithers 9 --scheduler sync
+    .venv/bin/python benchmarks/bench_selfcal.py --rolls 105 200 280 30 150 250 --dithers 16 \
+        --dither 700                                              # 96 exposures
 
 Prints the timing of the simulation and of ``self_calibrate``, the iterations, and the
 accuracy against the truth: per chip (conformal map removed), in the meta frame (one
@@ -30,6 +32,8 @@ def main() -> None:
     parser.add_argument("--n-stars", type=int)
     parser.add_argument("--dithers", type=int)
     parser.add_argument("--seed", type=int)
+    parser.add_argument("--rolls", type=float, nargs="+", help="roll angles (deg)")
+    parser.add_argument("--dither", type=float, help="dither step (px)")
     parser.add_argument("--scheduler", default="threads", help="threads, sync or distributed")
     parser.add_argument("--bright", type=float, default=-13.0, help="bright-star mag limit")
     parser.add_argument("--verbose", action="store_true", help="log every iteration")
@@ -39,7 +43,9 @@ def main() -> None:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(asctime)s %(message)s")
     changes = {k: v for k, v in (("n_stars", args.n_stars), ("dithers", args.dithers),
-                                 ("seed", args.seed)) if v is not None}
+                                 ("seed", args.seed), ("dither", args.dither),
+                                 ("rolls", tuple(args.rolls) if args.rolls else None))
+               if v is not None}
     cfg = getattr(SimulationConfig, args.config)(**changes)
     scheduler = args.scheduler
     client = None
