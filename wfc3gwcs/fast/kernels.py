@@ -38,7 +38,7 @@ N_PARAMS = 38
 NEWTON_CURVATURE = 1e-4
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _poly(c, o, u, v):
     # Polynomial2D(3), parameters c[o:o+10] in astropy order.
     return (c[o] + u * (c[o + 1] + u * (c[o + 2] + u * c[o + 3]))
@@ -46,7 +46,7 @@ def _poly(c, o, u, v):
             + u * v * (c[o + 7] + v * c[o + 8] + u * c[o + 9]))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _poly_grad(c, o, u, v):
     du = (c[o + 1] + 2.0 * c[o + 2] * u + 3.0 * c[o + 3] * u * u
           + v * (c[o + 7] + v * c[o + 8] + 2.0 * u * c[o + 9]))
@@ -55,7 +55,7 @@ def _poly_grad(c, o, u, v):
     return du, dv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _zone(edges, v):
     # Zone index; a point on a line belongs to the zone above it.
     z = 0
@@ -65,7 +65,7 @@ def _zone(edges, v):
     return z
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _interval(nodes, start, count, v):
     # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count).
     if count == 1:
@@ -79,7 +79,7 @@ def _interval(nodes, start, count, v):
     return i0, i1, (v - nodes[i0]) * inv, inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _table(g, tx, ty, x, y, zx, zy):
     """Bilinear table values and Jacobian at (x, y) inside zones (zx, zy)."""
     _, xstart, xcount, xnodes, _, ystart, ycount, ynodes = g
@@ -98,7 +98,7 @@ def _table(g, tx, ty, x, y, zx, zy):
     return vx, vy, vxx, vxy, vyx, vyy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _forward_point(p, g, tx, ty, has_table, x, y):
     xp = x + p[0]
     yp = y + p[1]
@@ -138,7 +138,7 @@ def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
     return bad.sum()
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
     for _ in range(max_iter):
         u = (x + p[2]) * p[4]
@@ -176,7 +176,7 @@ def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
     return x, y, False
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _snap(edges, z, v, slack):
     lo = edges[z]
     hi = edges[z + 1]
@@ -187,7 +187,7 @@ def _snap(edges, z, v, slack):
     return v, inside
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_slack,
                    edge_slack):
     # q: inverse affines (to_meta^-1 then chip2_to_chip1^-1), 12 values.
@@ -270,10 +270,10 @@ def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, f
     return bad.sum()
 
 
-distortion_forward = njit(cache=True, parallel=True)(_distortion_forward)
-distortion_forward_serial = njit(cache=True)(_distortion_forward)
-distortion_inverse = njit(cache=True, parallel=True)(_distortion_inverse)
-distortion_inverse_serial = njit(cache=True)(_distortion_inverse)
+distortion_forward = njit(cache=True, parallel=True, error_model="numpy")(_distortion_forward)
+distortion_forward_serial = njit(cache=True, error_model="numpy")(_distortion_forward)
+distortion_inverse = njit(cache=True, parallel=True, error_model="numpy")(_distortion_inverse)
+distortion_inverse_serial = njit(cache=True, error_model="numpy")(_distortion_inverse)
 
 
 # -- tangent plane <-> sky ---------------------------------------------------------------
@@ -297,7 +297,7 @@ def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
 _R0 = 180.0 / math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _wrap360(a):
     # a in (-360, 720): bring it into [0, 360) without fmod.
     if a < 0.0:
@@ -307,7 +307,7 @@ def _wrap360(a):
     return a
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _tan_to_sky(s, xi, eta):
     x = xi * s[0] * _D2R
     y = eta * s[1] * _D2R
@@ -330,7 +330,7 @@ def _tan_to_sky(s, xi, eta):
     return alpha, math.degrees(math.atan2(w, math.hypot(u, v)))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _sky_to_tan(s, alpha, delta):
     ap, pp = s[2], s[4]
     a = math.radians(alpha) - ap
@@ -364,10 +364,10 @@ def _world_to_tangent(s, alpha, delta, out_x, out_y):
         out_x[i], out_y[i] = _sky_to_tan(s, alpha[i], delta[i])
 
 
-tangent_to_world = njit(cache=True, parallel=True)(_tangent_to_world)
-tangent_to_world_serial = njit(cache=True)(_tangent_to_world)
-world_to_tangent = njit(cache=True, parallel=True)(_world_to_tangent)
-world_to_tangent_serial = njit(cache=True)(_world_to_tangent)
+tangent_to_world = njit(cache=True, parallel=True, error_model="numpy")(_tangent_to_world)
+tangent_to_world_serial = njit(cache=True, error_model="numpy")(_tangent_to_world)
+world_to_tangent = njit(cache=True, parallel=True, error_model="numpy")(_world_to_tangent)
+world_to_tangent_serial = njit(cache=True, error_model="numpy")(_world_to_tangent)
 
 
 # -- whole pipeline: image pixels <-> sky -------------------------------------------------
@@ -425,7 +425,7 @@ def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, al
         out_y[i] = y
 
 
-pixel_to_world = njit(cache=True, parallel=True)(_pixel_to_world)
-pixel_to_world_serial = njit(cache=True)(_pixel_to_world)
-world_to_pixel = njit(cache=True, parallel=True)(_world_to_pixel)
-world_to_pixel_serial = njit(cache=True)(_world_to_pixel)
+pixel_to_world = njit(cache=True, parallel=True, error_model="numpy")(_pixel_to_world)
+pixel_to_world_serial = njit(cache=True, error_model="numpy")(_pixel_to_world)
+world_to_pixel = njit(cache=True, parallel=True, error_model="numpy")(_world_to_pixel)
+world_to_pixel_serial = njit(cache=True, error_model="numpy")(_world_to_pixel)
