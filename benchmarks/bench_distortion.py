@@ -10,26 +10,16 @@ from __future__ import annotations
 
 import argparse
 import platform
-import time
 
 import numpy as np
 from astropy.modeling.models import Identity
+from timing import best_of
 
 import wfc3gwcs
 from wfc3gwcs.distortion import chip_to_meta_model, to_paper_model
 from wfc3gwcs.examples import example_model, full_chip_grid
 from wfc3gwcs.models import normalised_polynomial
 from wfc3gwcs.solution import bundled_solution
-
-
-def best_of(func, repeat: int) -> float:
-    """Return the best wall time of ``repeat`` calls of ``func``, seconds."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def polynomial_chain(filter: str, chip: int):

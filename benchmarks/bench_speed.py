@@ -27,20 +27,12 @@ from astropy.modeling import CompoundModel
 from astropy.wcs import WCS as FitsWCS
 from astropy.wcs import DistortionLookupTable
 from gwcs import WCS
+from timing import best_of
 
 import wfc3gwcs
 from wfc3gwcs.examples import full_chip_grid
 from wfc3gwcs.fast import FusedChain, unfuse
 from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
-
-
-def best_of(func, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def per_call(func, seconds: float = 1.0) -> float:
