@@ -26,11 +26,26 @@ index  meaning
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 from numba import njit, prange
 
 N_PARAMS = 38
+
+
+def _compile(func):
+    """Return the parallel and the serial compiled kernel of ``func``.
+
+    numba keys its on-disk cache by the Python function's qualified name, so the serial
+    variant is compiled from a copy with a name of its own: otherwise the two would share
+    (and overwrite) one cache entry and the "parallel" kernel could load serial code.
+    """
+    serial = types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_serial",
+                                func.__defaults__, func.__closure__)
+    serial.__qualname__ = func.__qualname__ + "_serial"
+    return (njit(cache=True, parallel=True, error_model="numpy")(func),
+            njit(cache=True, error_model="numpy")(serial))
 
 #: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the Table A polynomials over a chip:
 #: their second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1024**2 = 6e-6 /px), so 1e-4
@@ -270,10 +285,8 @@ def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, f
     return bad.sum()
 
 
-distortion_forward = njit(cache=True, parallel=True, error_model="numpy")(_distortion_forward)
-distortion_forward_serial = njit(cache=True, error_model="numpy")(_distortion_forward)
-distortion_inverse = njit(cache=True, parallel=True, error_model="numpy")(_distortion_inverse)
-distortion_inverse_serial = njit(cache=True, error_model="numpy")(_distortion_inverse)
+distortion_forward, distortion_forward_serial = _compile(_distortion_forward)
+distortion_inverse, distortion_inverse_serial = _compile(_distortion_inverse)
 
 
 # -- tangent plane <-> sky ---------------------------------------------------------------
@@ -354,20 +367,6 @@ def _sky_to_tan(s, alpha, delta):
     return x * _R0 / s[0], y * _R0 / s[1]
 
 
-def _tangent_to_world(s, xi, eta, out_a, out_d):
-    for i in prange(xi.size):
-        out_a[i], out_d[i] = _tan_to_sky(s, xi[i], eta[i])
-
-
-def _world_to_tangent(s, alpha, delta, out_x, out_y):
-    for i in prange(alpha.size):
-        out_x[i], out_y[i] = _sky_to_tan(s, alpha[i], delta[i])
-
-
-tangent_to_world = njit(cache=True, parallel=True, error_model="numpy")(_tangent_to_world)
-tangent_to_world_serial = njit(cache=True, error_model="numpy")(_tangent_to_world)
-world_to_tangent = njit(cache=True, parallel=True, error_model="numpy")(_world_to_tangent)
-world_to_tangent_serial = njit(cache=True, error_model="numpy")(_world_to_tangent)
 
 
 # -- whole pipeline: image pixels <-> sky -------------------------------------------------
@@ -425,7 +424,5 @@ def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, al
         out_y[i] = y
 
 
-pixel_to_world = njit(cache=True, parallel=True, error_model="numpy")(_pixel_to_world)
-pixel_to_world_serial = njit(cache=True, error_model="numpy")(_pixel_to_world)
-world_to_pixel = njit(cache=True, parallel=True, error_model="numpy")(_world_to_pixel)
-world_to_pixel_serial = njit(cache=True, error_model="numpy")(_world_to_pixel)
+pixel_to_world, pixel_to_world_serial = _compile(_pixel_to_world)
+world_to_pixel, world_to_pixel_serial = _compile(_world_to_pixel)
