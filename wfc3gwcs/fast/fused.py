@@ -187,16 +187,37 @@ class FusedChain(CompoundModel):
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
         a, b, shape = flat_pair(args[0], args[1])
+        strict = self._bounds_error() and not with_bbox
+        kernel_fill = np.nan if strict else fill
         if self.kind == "distortion":
-            out_x, out_y, bad = self._fused_forward(a, b, fill)
+            out_x, out_y, bad = self._fused_forward(a, b, kernel_fill)
         else:
-            out_x, out_y, bad = self._fused_inverse(a, b, fill)
-        if bad and self._bounds_error() and not with_bbox:
-            # Let the composable chain raise its own, precise error.
-            return super().__call__(*args, **kwargs)
+            out_x, out_y, bad = self._fused_inverse(a, b, kernel_fill)
+        if bad and strict:
+            raise ValueError(self._bad_message(a, b, np.isnan(out_x) | np.isnan(out_y)))
         if shape == ():
             return float(out_x[0]), float(out_y[0])
         return out_x.reshape(shape), out_y.reshape(shape)
+
+    def _bad_message(self, a, b, bad) -> str:
+        i = int(np.argmax(bad))
+        n = int(bad.sum())
+        if self.kind == "distortion":
+            (x0, x1), (y0, y1) = self._table().grid.domain
+            shift = _values(self._objs[0][:2])
+            return (
+                f"{n} point(s) outside the chip or non-finite, first (x, y) ="
+                f" ({float(a[i])!r}, {float(b[i])!r}) (astropy pixels); valid:"
+                f" {x0 - shift[0]} <= x <= {x1 - shift[0]}, {y0 - shift[1]} <= y <="
+                f" {y1 - shift[1]}, finite. Pass bounds_error=False (or"
+                " with_bounding_box=True) to get NaN there instead."
+            )
+        return (
+            f"{n} point(s) have no preimage on the chip (non-finite, off the detector or not"
+            f" converged), first (X, Y) = ({float(a[i])!r}, {float(b[i])!r}) (meta frame,"
+            " paper convention). Pass bounds_error=False (or with_bounding_box=True) to get"
+            " NaN there instead."
+        )
 
     def evaluate(self, *args, **kwargs):
         if len(args) == 2 and not kwargs and _plain(args):
