@@ -47,6 +47,14 @@ def _compile(func):
     return (njit(cache=True, parallel=True, error_model="numpy")(func),
             njit(cache=True, error_model="numpy")(serial))
 
+#: Points per chunk of the inverse kernels (temporaries stay in cache; chunks run in
+#: parallel).
+CHUNK = 2048
+
+#: Fixed-point steps before the single Newton step of the vectorised inverse: each step
+#: brings the seed ~15x closer, so after 6 the Newton step is ~1e-4 px and leaves < 1e-12.
+FAST_SEED_STEPS = 6
+
 #: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the Table A polynomials over a chip:
 #: their second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1024**2 = 6e-6 /px), so 1e-4
 #: holds with a factor 10 to spare (checked by the tests for all 20 solutions).
@@ -203,23 +211,58 @@ def _snap(edges, z, v, slack):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_slack,
-                   edge_slack):
+def _to_corrected(q, X, Y):
     # q: inverse affines (to_meta^-1 then chip2_to_chip1^-1), 12 values.
     x1 = q[0] * X + q[1] * Y + q[4]
     y1 = q[2] * X + q[3] * Y + q[5]
-    xc = q[6] * x1 + q[7] * y1 + q[10]
-    yc = q[8] * x1 + q[9] * y1 + q[11]
-    # Seed: four fixed-point steps x <- xc - P(x) (each ~15x closer, ~1 ns each), so that one
-    # Newton step (~15 ns) almost always suffices.
+    return q[6] * x1 + q[7] * y1 + q[10], q[8] * x1 + q[9] * y1 + q[11]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fast_poly_inverse(p, xc, yc):
+    """Branch-free polynomial inverse: FAST_SEED_STEPS fixed-point steps, one Newton step.
+
+    Returns the solution and the squared last step; the solution is exact to ``tol`` when
+    ``NEWTON_CURVATURE * step**2 < tol`` (else the caller takes the iterative path).
+    Written without branches so that the compiler vectorises it across points.
+    """
+    x, y = xc, yc
+    for _ in range(FAST_SEED_STEPS):
+        u = (x + p[2]) * p[4]
+        v = (y + p[3]) * p[5]
+        x, y = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
+    u = (x + p[2]) * p[4]
+    v = (y + p[3]) * p[5]
+    fx = x + _poly(p, 6, u, v) - xc
+    fy = y + _poly(p, 16, u, v) - yc
+    pxu, pxv = _poly_grad(p, 6, u, v)
+    pyu, pyv = _poly_grad(p, 16, u, v)
+    j11 = 1.0 + pxu * p[4]
+    j12 = pxv * p[5]
+    j21 = pyu * p[4]
+    j22 = 1.0 + pyv * p[5]
+    inv = 1.0 / (j11 * j22 - j12 * j21)
+    sx = (j22 * fx - j12 * fy) * inv
+    sy = (j11 * fy - j21 * fx) * inv
+    return x - sx, y - sy, sx * sx + sy * sy
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _slow_poly_inverse(p, g, tx, ty, xc, yc, tol, max_iter):
+    # Seed: four fixed-point steps x <- xc - P(x), then iterate Newton to convergence.
     x0, y0 = xc, yc
     for _ in range(4):
         u = (x0 + p[2]) * p[4]
         v = (y0 + p[3]) * p[5]
         x0, y0 = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
-    x0, y0, ok = _newton(p, g, tx, ty, False, 0, 0, xc, yc, x0, y0, tol, max_iter)
-    if not ok:
-        return np.nan, np.nan, False
+    return _newton(p, g, tx, ty, False, 0, 0, xc, yc, x0, y0, tol, max_iter)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _finish_point(p, g, tx, ty, has_table, reach, xc, yc, x0, y0, tol, max_iter, zone_slack,
+                  edge_slack):
+    """From the polynomial-only preimage (x0, y0): the table phase, the chip check, and the
+    shift back to astropy pixels. Returns ``(x, y, on_chip)``."""
     xedges, yedges = g[0], g[4]
     if has_table is not None:
         zx_lo, zx_hi = _zone(xedges, x0 - reach), _zone(xedges, x0 + reach)
@@ -261,27 +304,63 @@ def _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter, zone_
     return x0 - p[0], y0 - p[1], on
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _inverse_chunk(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
+                   max_iter, zone_slack, edge_slack):
+    """Invert one chunk of meta (X, Y) (paper) into out_x, out_y (astropy pixels).
+
+    First a branch-free pass over the chunk (vectorised), then per point either its result
+    or, where the fast pass did not converge (or the input is not finite), the iterative
+    path. Returns the number of points with no preimage on the chip (they get ``fill``).
+    """
+    m = X.size
+    xc = np.empty(m)
+    yc = np.empty(m)
+    x0 = np.empty(m)
+    y0 = np.empty(m)
+    s2 = np.empty(m)
+    for k in range(m):
+        a, b = _to_corrected(q, X[k], Y[k])
+        xc[k] = a
+        yc[k] = b
+        x0[k], y0[k], s2[k] = _fast_poly_inverse(p, a, b)
+    bad = 0
+    for k in range(m):
+        if not (NEWTON_CURVATURE * s2[k] < tol):
+            ok = math.isfinite(xc[k]) and math.isfinite(yc[k])
+            if ok:
+                x0[k], y0[k], ok = _slow_poly_inverse(p, g, tx, ty, xc[k], yc[k], tol,
+                                                      max_iter)
+            if not ok:
+                out_x[k] = fill
+                out_y[k] = fill
+                bad += 1
+                continue
+        x, y, on = _finish_point(p, g, tx, ty, has_table, reach, xc[k], yc[k], x0[k], y0[k],
+                                 tol, max_iter, zone_slack, edge_slack)
+        if on:
+            out_x[k] = x
+            out_y[k] = y
+        else:
+            out_x[k] = fill
+            out_y[k] = fill
+            bad += 1
+    return bad
+
+
 def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
                         max_iter, zone_slack, edge_slack):
-    """Meta (paper) -> detector (astropy pixels). Returns the count of points with no
-    preimage on the chip (they get ``fill``)."""
+    """Meta (paper) -> detector (astropy pixels), in chunks of CHUNK points. Returns the
+    count of points with no preimage on the chip (they get ``fill``)."""
     n = X.size
-    bad = np.zeros(n, dtype=np.bool_)
-    for i in prange(n):
-        if not (math.isfinite(X[i]) and math.isfinite(Y[i])):
-            out_x[i] = fill
-            out_y[i] = fill
-            bad[i] = True
-            continue
-        x, y, ok = _inverse_point(q, p, g, tx, ty, has_table, reach, X[i], Y[i], tol,
-                                  max_iter, zone_slack, edge_slack)
-        if ok:
-            out_x[i] = x
-            out_y[i] = y
-        else:
-            out_x[i] = fill
-            out_y[i] = fill
-            bad[i] = True
+    nchunks = (n + CHUNK - 1) // CHUNK
+    bad = np.zeros(nchunks, dtype=np.int64)
+    for c in prange(nchunks):
+        lo = c * CHUNK
+        hi = min(lo + CHUNK, n)
+        bad[c] = _inverse_chunk(q, p, g, tx, ty, has_table, reach, X[lo:hi], Y[lo:hi],
+                                out_x[lo:hi], out_y[lo:hi], fill, tol, max_iter, zone_slack,
+                                edge_slack)
     return bad.sum()
 
 
@@ -401,27 +480,28 @@ def _pixel_to_world(p, g, tx, ty, has_table, t, s, box, use_box, x, y, out_a, ou
 def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, alpha, delta,
                     out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
     # tinv: inverse of the conformal affine (m00 m01 m10 m11 t0 t1), then the meta shifts
-    # and plate scales as in ``t``.
-    for i in prange(alpha.size):
-        out_x[i] = fill
-        out_y[i] = fill
-        if not (math.isfinite(alpha[i]) and math.isfinite(delta[i])):
-            continue
-        xi, eta = _sky_to_tan(s, alpha[i], delta[i])
-        if not (math.isfinite(xi) and math.isfinite(eta)):
-            continue
-        u = tinv[0] * xi + tinv[1] * eta + tinv[4]
-        v = tinv[2] * xi + tinv[3] * eta + tinv[5]
-        X = u / tinv[8] - tinv[6]
-        Y = v / tinv[9] - tinv[7]
-        x, y, ok = _inverse_point(q, p, g, tx, ty, has_table, reach, X, Y, tol, max_iter,
-                                  zone_slack, edge_slack)
-        if not ok:
-            continue
-        if use_box and not (x >= box[0] and x <= box[1] and y >= box[2] and y <= box[3]):
-            continue
-        out_x[i] = x
-        out_y[i] = y
+    # and plate scales as in ``t``. Per chunk: sky -> meta, then the chunked inverse.
+    n = alpha.size
+    nchunks = (n + CHUNK - 1) // CHUNK
+    for c in prange(nchunks):
+        lo = c * CHUNK
+        hi = min(lo + CHUNK, n)
+        X = np.empty(hi - lo)
+        Y = np.empty(hi - lo)
+        for k in range(hi - lo):
+            xi, eta = _sky_to_tan(s, alpha[lo + k], delta[lo + k])
+            u = tinv[0] * xi + tinv[1] * eta + tinv[4]
+            v = tinv[2] * xi + tinv[3] * eta + tinv[5]
+            X[k] = u / tinv[8] - tinv[6]
+            Y[k] = v / tinv[9] - tinv[7]
+        _inverse_chunk(q, p, g, tx, ty, has_table, reach, X, Y, out_x[lo:hi],
+                       out_y[lo:hi], fill, tol, max_iter, zone_slack, edge_slack)
+        if use_box:
+            for k in range(lo, hi):
+                x, y = out_x[k], out_y[k]
+                if not (x >= box[0] and x <= box[1] and y >= box[2] and y <= box[3]):
+                    out_x[k] = fill
+                    out_y[k] = fill
 
 
 pixel_to_world, pixel_to_world_serial = _compile(_pixel_to_world)
