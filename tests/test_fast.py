@@ -138,3 +138,22 @@ def test_quantity_inputs_fall_back_to_gwcs():
     r2, d2 = w(100.0, 200.0)
     assert u.Quantity(ra, u.deg).value == pytest.approx(r2, abs=1e-10)
     assert u.Quantity(dec, u.deg).value == pytest.approx(d2, abs=1e-10)
+
+
+def test_cached_parameters_see_assignments_and_in_place_edits():
+    w = example_wcs()
+    model = wfc3gwcs.distortion_model("F555W", 1)
+    base_w, base_m = w(300.0, 400.0), model(300.0, 400.0)
+    conformal = w.get_transform("meta", "tangent")["conformal"]
+    conformal.matrix.value[0, 0] *= 1.001  # in place: the stored array keeps its identity
+    moved = w(300.0, 400.0)
+    assert moved != base_w
+    assert moved == pytest.approx(WCS.__call__(w, 300.0, 400.0), abs=1e-12)
+    model["to_meta"].translation.value[1] += 1.0
+    assert model(300.0, 400.0)[1] == pytest.approx(base_m[1] + 1.0, abs=1e-9)
+    model["to_meta"].translation = [0.0, 0.0]
+    assert model(300.0, 400.0) == pytest.approx(unfuse(model)(300.0, 400.0), abs=1e-9)
+    inv = model.inverse
+    X, Y = unfuse(model)(300.0, 400.0)
+    inv["to_meta_inverse"].translation = -model["to_meta"].translation.value
+    assert inv(X, Y) == pytest.approx((300.0, 400.0), abs=1e-6)

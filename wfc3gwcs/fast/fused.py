@@ -15,7 +15,7 @@ from astropy.modeling import CompoundModel
 from astropy.modeling.models import Polynomial2D
 
 from ..conventions import POLY_CENTRE, POLY_NORM
-from ..models.inverse import EDGE_SLACK, ZONE_SLACK, CorrectionInverse
+from ..models.inverse import EDGE_SLACK, ZONE_SLACK
 from ..models.lithographic import LithographicTable
 from ..models.polynomial import TERM_PARAMETERS
 from . import kernels
@@ -81,6 +81,44 @@ def _values(objs) -> list[float]:
     return out
 
 
+def _stored(p):
+    """The array a ``Parameter`` stores its value in (replaced on every assignment)."""
+    d = p.__dict__
+    return d["_value"] if "_value" in d else d["_internal_value"]
+
+
+class ParameterValues:
+    """The current values of some ``Parameter`` objects as a float64 vector, cached.
+
+    Reading ~40 parameters through ``Parameter.value`` costs ~25 us, too much for a one-point
+    call. Assigning a parameter replaces the array it is stored in, and an in-place edit of
+    an array-valued one changes its bytes: both are checked (~3 us) before the cached vector
+    is reused.
+    """
+
+    def __init__(self, objs):
+        self._objs = list(objs)
+        self._refs: list | None = None
+        self._bytes: list | None = None
+        self._vector: np.ndarray | None = None
+
+    def __call__(self) -> np.ndarray:
+        refs = [_stored(p) for p in self._objs]
+        if self._refs is not None and all(a is b for a, b in zip(refs, self._refs,
+                                                                   strict=True)):
+            if [r.tobytes() for r in refs if np.ndim(r)] == self._bytes:
+                return self._vector
+        self._vector = np.array(_values(self._objs), dtype=float)
+        self._vector.flags.writeable = False
+        self._refs = refs  # held, so no replaced array can reuse an address in between
+        self._bytes = [r.tobytes() for r in refs if np.ndim(r)]
+        return self._vector
+
+
+#: Length of the forward vector's head: two shifts, two centres, two norms, 2 x 10
+#: polynomial coefficients (see :mod:`wfc3gwcs.fast.kernels`).
+_HEAD = 26
+
 _FORWARD_LEAVES = ("to_paper_x", "to_paper_y", "centre_x", "centre_y", "norm_x", "norm_y",
                    "poly_x", "poly_y")
 
@@ -102,13 +140,18 @@ class FusedChain(CompoundModel):
         super().__init__(op, left, right, name=name)
         self.kind = kind
         self._objs = None
+        self._values = None
+        self._inverse_cache = None
         self._grid_cache = None
+        self._table_model = None
 
     # -- parameters read off the live sub-models -------------------------------------
     def _table(self) -> LithographicTable:
-        if self.kind == "distortion":
-            return self["lithographic_table"]
-        return self["correction_inverse"].table
+        # Sub-models of a compound model cannot be swapped, so the lookup is done once.
+        if self._table_model is None:
+            self._table_model = (self["lithographic_table"] if self.kind == "distortion"
+                                 else self["correction_inverse"].table)
+        return self._table_model
 
     def _kernel_args(self):
         table = self._table()
@@ -123,16 +166,20 @@ class FusedChain(CompoundModel):
         return cached[1]
 
     def _forward_params(self) -> np.ndarray:
-        """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`), read live."""
+        """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`), read live (a new,
+        writeable array)."""
         if self._objs is None:
             names = self.submodel_names
-            self._objs = (_parameter_objects(self, _FORWARD_LEAVES),
-                          _parameter_objects(self, ["chip2_to_chip1"])
-                          if "chip2_to_chip1" in names else None,
+            chip = (_parameter_objects(self, ["chip2_to_chip1"]) if "chip2_to_chip1" in names
+                    else None)
+            self._objs = (_parameter_objects(self, _FORWARD_LEAVES), chip,
                           _parameter_objects(self, ["to_meta"]))
-        head, chip, meta = self._objs
-        p = _values(head) + (_values(chip) if chip is not None else _IDENTITY) + _values(meta)
-        return np.array(p)
+            self._values = ParameterValues(self._objs[0] + (chip or [])
+                                           + self._objs[2])
+        v = self._values()
+        if self._objs[1] is None:  # chip 1: identity in place of chip2_to_chip1
+            return np.concatenate([v[:_HEAD], _IDENTITY, v[_HEAD:]])
+        return v.copy()
 
     def _fused_forward(self, x, y, fill):
         g, tx, ty, has_table = self._kernel_args()
@@ -144,21 +191,31 @@ class FusedChain(CompoundModel):
         return out_x, out_y, bad
 
     def _inverse_params(self):
-        inv: CorrectionInverse = self["correction_inverse"]
         if self._objs is None:
             names = self.submodel_names
-            self._objs = (_parameter_objects(self, ["to_meta_inverse"]),
-                          _parameter_objects(self, ["chip2_to_chip1_inverse"])
-                          if "chip2_to_chip1_inverse" in names else None,
-                          _parameter_objects(self, ["from_paper_x", "from_paper_y"]))
-        meta, chip, shifts = self._objs
-        q = _values(meta) + (_values(chip) if chip is not None else _IDENTITY)
-        (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-        # Forward layout for Newton: shifts (astropy -> paper), centres, norms, polynomials.
-        p = [-v for v in _values(shifts)] + [
-             -cx, -cy, 1.0 / nx, 1.0 / ny, *_astropy_order(inv.a), *_astropy_order(inv.b),
-             *_IDENTITY, *_IDENTITY]
-        return np.array(q, dtype=float), np.array(p, dtype=float), inv
+            chip = (_parameter_objects(self, ["chip2_to_chip1_inverse"])
+                    if "chip2_to_chip1_inverse" in names else [])
+            self._objs = (self["correction_inverse"], bool(chip))
+            self._values = ParameterValues(
+                _parameter_objects(self, ["to_meta_inverse"]) + chip
+                + _parameter_objects(self, ["from_paper_x", "from_paper_y"]))
+        inv, has_chip = self._objs
+        v = self._values()
+        key = (v, inv.a.tobytes(), inv.b.tobytes())
+        cached = self._inverse_cache
+        if cached is None or cached[0][0] is not v or cached[0][1:] != key[1:]:
+            # v: to_meta^-1 (6 floats), chip2_to_chip1^-1 (6, chip 2 only), the two shifts
+            q = np.concatenate([v[:6], v[6:12] if has_chip else _IDENTITY])
+            shifts = v[12:] if has_chip else v[6:]
+            (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
+            # Forward layout for Newton: shifts (astropy -> paper), centres, norms,
+            # polynomials.
+            p = np.array([-shifts[0], -shifts[1], -cx, -cy, 1.0 / nx, 1.0 / ny,
+                          *_astropy_order(inv.a), *_astropy_order(inv.b), *_IDENTITY,
+                          *_IDENTITY])
+            cached = (key, q, p)
+            self._inverse_cache = cached
+        return cached[1], cached[2].copy(), inv
 
     def _fused_inverse(self, X, Y, fill):
         q, p, inv = self._inverse_params()

@@ -21,8 +21,8 @@ from ..fast import kernels
 from ..fast.fused import (
     PARALLEL_MIN,
     FusedChain,
+    ParameterValues,
     _parameter_objects,
-    _values,
     flat_pair,
     is_dask,
     lazy_pair,
@@ -31,6 +31,8 @@ from ..models.inverse import EDGE_SLACK, ZONE_SLACK
 from .frames import FRAME_NAMES
 
 __all__ = ["FastWCS"]
+
+_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
 
 
 def _plain(args) -> bool:
@@ -52,45 +54,47 @@ class _Plan:
         elif (isinstance(t1, CompoundModel) and t1.op == "|"
               and isinstance(t1.right, FusedChain) and t1.right.kind == "distortion"):
             dist = t1.right
-            self.ltv = _parameter_objects(t1, ["ltv1", "ltv2"])
+            self.ltv = ParameterValues(_parameter_objects(t1, ["ltv1", "ltv2"]))
         else:
             raise KeyError("detector -> meta is not a fused distortion chain")
         if dist.kind != "distortion" or not isinstance(dist._user_inverse, FusedChain):
             raise KeyError("detector -> meta has no fused inverse")
         self.dist = dist
-        self.meta = _parameter_objects(t2, ["minus_X0", "minus_Y0", "plate_scale_x",
-                                            "plate_scale_y", "conformal"])
+        self.meta = ParameterValues(_parameter_objects(
+            t2, ["minus_X0", "minus_Y0", "plate_scale_x", "plate_scale_y", "conformal"]))
         if type(t3["tan"]).__name__ != "Pix2Sky_Gnomonic":
             raise KeyError("tangent -> world is not a TAN projection")
-        self.sky = _parameter_objects(t3, ["arcsec_to_deg_x", "arcsec_to_deg_y",
-                                           "sky_rotation"])
+        self.sky = ParameterValues(_parameter_objects(
+            t3, ["arcsec_to_deg_x", "arcsec_to_deg_y", "sky_rotation"]))
+        self._sky_cache = None
 
     def _ltv(self) -> tuple[float, float]:
-        return (0.0, 0.0) if self.ltv is None else tuple(_values(self.ltv))
+        return (0.0, 0.0) if self.ltv is None else tuple(self.ltv())
 
     def forward(self):
         p = self.dist._forward_params()
         lx, ly = self._ltv()
         p[0] += lx
         p[1] += ly
-        t = np.array(_values(self.meta))
-        s = self._sky()
-        return p, t, s
+        return p, self.meta(), self._sky()
 
     def inverse(self):
         q, p, inv = self.dist._user_inverse._inverse_params()
         lx, ly = self._ltv()
         p[0] += lx
         p[1] += ly
-        t = _values(self.meta)
-        m = np.array(t[4:8]).reshape(2, 2)
+        t = self.meta()
+        m = t[4:8].reshape(2, 2)
         minv = np.linalg.inv(m)
         tr = -minv @ np.array(t[8:10])
-        tinv = np.array([*minv.ravel(), *tr, t[0], t[1], t[2], t[3]])
+        tinv = np.concatenate([minv.ravel(), tr, t[:4]])
         return q, p, inv, tinv, self._sky()
 
     def _sky(self) -> np.ndarray:
-        return kernels.sky_params(*_values(self.sky))
+        v = self.sky()
+        if self._sky_cache is None or self._sky_cache[0] is not v:
+            self._sky_cache = (v, kernels.sky_params(*v))
+        return self._sky_cache[1]
 
 
 class FastWCS(WCS):
@@ -122,11 +126,22 @@ class FastWCS(WCS):
         return plan
 
     def _box(self, with_bounding_box: bool):
+        if not with_bounding_box:
+            return _NO_BOX, False
+        # gwcs keeps the bounding box on the first step's transform; a new box is a new
+        # object there, so the box is recomputed only when that object changes.
+        stored = self._pipeline[0].transform._user_bounding_box
+        cached = getattr(self, "_box_cache", None)
+        if cached is not None and cached[0] is stored:
+            return cached[1], cached[2]
         bbox = self.bounding_box
-        if not with_bounding_box or bbox is None:
-            return np.array([-np.inf, np.inf, -np.inf, np.inf]), False
-        (x0, x1), (y0, y1) = bbox.bounding_box(order="F")
-        return np.array([x0, x1, y0, y1], dtype=float), True
+        if bbox is None:
+            box, use = _NO_BOX, False
+        else:
+            (x0, x1), (y0, y1) = bbox.bounding_box(order="F")
+            box, use = np.array([x0, x1, y0, y1], dtype=float), True
+        self._box_cache = (stored, box, use)
+        return box, use
 
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         if len(args) == 2 and not kwargs and any(map(is_dask, args)):
