@@ -408,7 +408,9 @@ def _tan_to_sky(s, xi, eta):
     if pp == math.pi:
         den = cd - y * sd
         alpha = _wrap360(math.degrees(ap + math.atan2(x, den)))
-        delta = math.degrees(math.atan2(sd + y * cd, math.hypot(x, den)))
+        # atan of the quotient (the denominator is a positive norm of O(1) values, so
+        # plain sqrt is safe): cheaper than atan2 + hypot, equally accurate here.
+        delta = math.degrees(math.atan((sd + y * cd) / math.sqrt(x * x + den * den)))
         return alpha, delta
     phi = math.atan2(x, -y)
     theta = math.atan2(1.0, math.hypot(x, y))
