@@ -162,18 +162,20 @@ def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _poly_residual(p, x, y, xc, yc):
+    """Residual ``x + P(x) - xc`` and its Jacobian, for the polynomial alone."""
+    u = (x + p[2]) * p[4]
+    v = (y + p[3]) * p[5]
+    pxu, pxv = _poly_grad(p, 6, u, v)
+    pyu, pyv = _poly_grad(p, 16, u, v)
+    return (x + _poly(p, 6, u, v) - xc, y + _poly(p, 16, u, v) - yc,
+            1.0 + pxu * p[4], pxv * p[5], pyu * p[4], 1.0 + pyv * p[5])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
     for _ in range(max_iter):
-        u = (x + p[2]) * p[4]
-        v = (y + p[3]) * p[5]
-        fx = x + _poly(p, 6, u, v) - xc
-        fy = y + _poly(p, 16, u, v) - yc
-        pxu, pxv = _poly_grad(p, 6, u, v)
-        pyu, pyv = _poly_grad(p, 16, u, v)
-        j11 = 1.0 + pxu * p[4]
-        j12 = pxv * p[5]
-        j21 = pyu * p[4]
-        j22 = 1.0 + pyv * p[5]
+        fx, fy, j11, j12, j21, j22 = _poly_residual(p, x, y, xc, yc)
         if use_table:
             lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
             fx += lx
@@ -231,16 +233,7 @@ def _fast_poly_inverse(p, xc, yc):
         u = (x + p[2]) * p[4]
         v = (y + p[3]) * p[5]
         x, y = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
-    u = (x + p[2]) * p[4]
-    v = (y + p[3]) * p[5]
-    fx = x + _poly(p, 6, u, v) - xc
-    fy = y + _poly(p, 16, u, v) - yc
-    pxu, pxv = _poly_grad(p, 6, u, v)
-    pyu, pyv = _poly_grad(p, 16, u, v)
-    j11 = 1.0 + pxu * p[4]
-    j12 = pxv * p[5]
-    j21 = pyu * p[4]
-    j22 = 1.0 + pyv * p[5]
+    fx, fy, j11, j12, j21, j22 = _poly_residual(p, x, y, xc, yc)
     inv = 1.0 / (j11 * j22 - j12 * j21)
     sx = (j22 * fx - j12 * fy) * inv
     sy = (j11 * fy - j21 * fx) * inv
