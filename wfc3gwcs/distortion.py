@@ -126,7 +126,8 @@ def solution_model(solution: Solution, *, bounds_error: bool = True) -> FusedCha
     chain.inverse = fuse("distortion_inverse", inverse)
     half = PAPER_MINUS_ASTROPY
     chain.bounding_box = ModelBoundingBox(
-        {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, chain
+        {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, chain,
+        order="F",  # gwcs's order: no GwcsBoundingBoxWarning when used in a WCS
     )
     return fuse("distortion", chain)
 
