@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_finite_array", "check_increasing"]
+__all__ = ["check_finite_array", "check_increasing", "require_keys"]
 
 
 def check_increasing(values: Any, what: str) -> np.ndarray:
@@ -44,3 +44,10 @@ def check_finite_array(values: Any, what: str, shape: tuple[int, ...] | None = N
         raise ValueError(f"{what} holds {int(bad.sum())} non-finite value(s) (NaN or inf),"
                          f" first at index {list(where)}: {float(arr[where])!r}")
     return arr
+
+
+def require_keys(node: dict, keys: tuple[str, ...], where: str) -> None:
+    """Raise ``ValueError`` naming the first of ``keys`` missing from ``node``."""
+    for key in keys:
+        if key not in node:
+            raise ValueError(f"{where}: missing required {key!r}")

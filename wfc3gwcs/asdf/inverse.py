@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from asdf_astropy.converters.transform.core import TransformConverterBase
 
-from ._checks import check_finite_array
+from ._checks import check_finite_array, require_keys
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["CorrectionInverseConverter"]
@@ -41,9 +41,7 @@ class CorrectionInverseConverter(TransformConverterBase):
         from ..models.lithographic import LithographicTable
 
         where = f"correction_inverse {node.get('name')!r}"
-        for key in ("a", "b", "table"):
-            if key not in node:
-                raise ValueError(f"{where}: missing required {key!r}")
+        require_keys(node, ("a", "b", "table"), where)
         a = check_finite_array(node["a"], f"{where}: a", (9,))
         b = check_finite_array(node["b"], f"{where}: b", (9,))
         table = node["table"]

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from asdf_astropy.converters.transform.core import TransformConverterBase
 
-from ._checks import check_finite_array, check_increasing
+from ._checks import check_finite_array, check_increasing, require_keys
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["LithographicTableConverter", "grid_from_node", "grid_to_node"]
@@ -73,9 +73,7 @@ class LithographicTableConverter(TransformConverterBase):
         from ..models.lithographic import LithographicTable
 
         where = f"lithographic_table {node.get('name')!r}"
-        for key in ("grid", "table_x", "table_y"):
-            if key not in node:
-                raise ValueError(f"{where}: missing required {key!r}")
+        require_keys(node, ("grid", "table_x", "table_y"), where)
         grid = grid_from_node(node["grid"], where)
         shape = grid.shape
         tx = check_finite_array(node["table_x"], f"{where}: table_x", shape)

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from asdf.extension import Converter
 
-from ._checks import check_finite_array
+from ._checks import check_finite_array, require_keys
 from .extension import TAG_URI_PREFIX
 from .fused import plain
 
@@ -86,9 +86,8 @@ class SolutionConverter(Converter):
         from ..distortion import solution_model
         from ..solution import LinearTerms, Solution
 
-        for key in ("filter", "chip", "polynomial", "linear", "model", "provenance"):
-            if key not in node:
-                raise ValueError(f"solution: missing required {key!r}")
+        require_keys(node, ("filter", "chip", "polynomial", "linear", "model", "provenance"),
+                     "solution")
         model = node["model"]
         if not isinstance(model, Model):
             raise ValueError(f"solution: model must be a transform, got {type(model).__name__}")
