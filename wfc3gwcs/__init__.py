@@ -12,7 +12,13 @@ from .astrometry import align, crossmatch, pixel_area_map
 from .calibration import export_gc_images, import_gc_images, self_calibrate
 from .catalog import correct, correct_catalog
 from .distortion import distortion_model, solution_model
-from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
+from .models import (
+    LithographicGrid,
+    LithographicTable,
+    PolynomialInverse,
+    TableInverse,
+    fit_table,
+)
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
 from .wcs import Pointing, PointingFit, build_wcs, fit_pointing, wcs_from_exposure, wcs_from_fits
 
@@ -24,13 +30,14 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 __all__ = [
     "CHIPS",
     "FILTERS",
-    "CorrectionInverse",
     "LinearTerms",
     "LithographicGrid",
     "LithographicTable",
     "Pointing",
     "PointingFit",
+    "PolynomialInverse",
     "Solution",
+    "TableInverse",
     "__version__",
     "align",
     "build_wcs",

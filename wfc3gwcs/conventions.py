@@ -1,6 +1,6 @@
 """Pixel conventions and detector constants shared by every module.
 
-Two pixel conventions meet in this package:
+Three pixel conventions meet in this package:
 
 * **astropy/gwcs** (``origin=0``): the centre of the first pixel is at 0.
 * **paper** (Bellini et al. 2011): the centre of pixel (1, 1) is at (0.5, 0.5), so the
@@ -22,11 +22,24 @@ CHIP_SHAPE_XY: tuple[int, int] = (4096, 2051)
 #: Offset to add to an astropy (0-based) position to get the paper's position.
 PAPER_MINUS_ASTROPY: float = 0.5
 
-#: Centre of the normalised polynomial, paper convention (x, y).
-POLY_CENTRE: tuple[float, float] = (2048.0, 1024.0)
+#: Centre of the normalised polynomial, paper convention (x, y): the released routine's
+#: (2048, 1025), so that each coefficient is the term's largest contribution over the chip.
+POLY_CENTRE: tuple[float, float] = (2048.0, 1025.0)
 
-#: Normalisation radii of the polynomial, x~ = (x - 2048)/2048, y~ = (y - 1024)/1024.
-POLY_NORM: tuple[float, float] = (2048.0, 1024.0)
+#: Normalisation radii of the polynomial, x~ = (x - 2048)/2048, y~ = (y - 1025)/1025,
+#: evaluated at the table-corrected position (released routine).
+POLY_NORM: tuple[float, float] = (2048.0, 1025.0)
+
+#: Centre of phx, phy in the chip[2] -> chip[1] map, paper convention (x, y).
+PHI_CENTRE: tuple[float, float] = (2048.0, 1024.0)
+
+#: Normalisation of phx = (xc2 - 2048)/2048 and phy = (yc2 - 1024)/2048 (released routine;
+#: the paper prints 4096 for phx).
+PHI_NORM: tuple[float, float] = (2048.0, 2048.0)
+
+#: Centre about which the meta frame is scaled: X = 2048 + (xc1 + DX - 2048)/SCALE,
+#: Y = 2048 + (yc1 + DY - 2048)/SCALE + 200 (released routine), paper convention.
+META_CENTRE: tuple[float, float] = (2048.0, 2048.0)
 
 #: Plate scale of the meta frame (Sect. 5.4), milliarcseconds per pixel.
 PLATE_SCALE_MAS: float = 39.773

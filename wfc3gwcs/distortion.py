@@ -1,14 +1,19 @@
 """Builders that turn a :class:`~wfc3gwcs.solution.Solution` into one compound model.
 
-Each builder is a small pure function; :func:`distortion_model` composes them::
+Each builder is a small pure function; :func:`distortion_model` composes them into the
+layout of :mod:`wfc3gwcs.fast.layout`, the released routine's order of operations::
 
-    to_paper | correction | chip_to_meta
+    to_paper | table_correction | polynomial_correction | chip_to_meta
 
 * ``to_paper``: astropy/gwcs pixels (centre of first pixel at 0) -> paper pixels (+0.5).
-* ``correction``: ``Identity(2) + polynomial + lithographic_table`` (Sects. 2-3), raw ->
-  corrected positions of that chip, paper convention.
-* ``chip_to_meta``: chip[2] -> chip[1] (chip 2 only) then scale, offset and +200 in y
+* ``table_correction``: ``Identity(2) + lithographic_table`` (Sect. 3): raw -> table-
+  corrected positions, paper convention; exact inverse :class:`~wfc3gwcs.models.TableInverse`.
+* ``polynomial_correction``: ``Identity(2) + polynomial`` (Sect. 2), evaluated at the
+  table-corrected position; exact inverse :class:`~wfc3gwcs.models.PolynomialInverse`.
+* ``chip_to_meta``: chip[2] -> chip[1] (chip 2 only) then offset, scale and +200 in y
   (Sect. 5), giving the meta frame (X, Y), paper convention.
+
+Every inverse is derived from the forward models' current parameters.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from astropy.modeling.models import Identity, Shift
 
 from .conventions import CHIP_SHAPE_XY, PAPER_MINUS_ASTROPY
 from .fast.fused import FusedChain, fuse
-from .models.inverse import CorrectionInverse
+from .models.inverse import PolynomialInverse, TableInverse
 from .models.linear import chip2_to_chip1, to_meta
 from .models.lithographic import LithographicTable
 from .models.polynomial import normalised_polynomial
@@ -31,7 +36,9 @@ __all__ = [
     "distortion_model",
     "from_paper_model",
     "meta_to_chip_model",
+    "polynomial_correction_model",
     "solution_model",
+    "table_correction_model",
     "to_paper_model",
 ]
 
@@ -52,19 +59,34 @@ def from_paper_model() -> CompoundModel:
     return model
 
 
-def correction_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
-    """Return ``Identity(2) + polynomial + lithographic_table`` with its exact inverse.
-
-    Input: raw ``(x, y)``; output: corrected ``(xc, yc)`` of the same chip; both in the paper's
-    convention (centre of pixel (1, 1) at (0.5, 0.5)). ``bounds_error`` applies to the table
-    and the inverse (see :class:`~wfc3gwcs.models.LithographicTable`).
-    """
+def table_correction_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
+    """Return ``Identity(2) + lithographic_table`` (raw -> table-corrected positions, paper
+    convention) with its exact inverse. ``bounds_error`` applies to both (see
+    :class:`~wfc3gwcs.models.LithographicTable`)."""
     table = LithographicTable(solution.table_x, solution.table_y, chip=solution.chip,
                               bounds_error=bounds_error, name="lithographic_table")
-    model = Identity(2, name="raw") + normalised_polynomial(solution.a, solution.b) + table
+    model = Identity(2, name="raw") + table
+    model.name = "table_correction"
+    model.inverse = TableInverse(table, bounds_error=bounds_error, name="table_inverse")
+    return model
+
+
+def polynomial_correction_model(solution: Solution) -> CompoundModel:
+    """Return ``Identity(2) + polynomial`` (table-corrected -> corrected positions, paper
+    convention) with its exact inverse, which reads the same polynomial models."""
+    poly = normalised_polynomial(solution.a, solution.b)
+    model = Identity(2, name="table_corrected") + poly
+    model.name = "polynomial_correction"
+    model.inverse = PolynomialInverse(poly, name="polynomial_inverse")
+    return model
+
+
+def correction_model(solution: Solution, *, bounds_error: bool = True) -> CompoundModel:
+    """Return ``table_correction | polynomial_correction``: raw -> corrected positions of
+    one chip, paper convention (centre of pixel (1, 1) at (0.5, 0.5)); inverse derived."""
+    model = (table_correction_model(solution, bounds_error=bounds_error)
+             | polynomial_correction_model(solution))
     model.name = "correction"
-    model.inverse = CorrectionInverse(solution.a, solution.b, table, bounds_error=bounds_error,
-                                      name="correction_inverse")
     return model
 
 
@@ -112,18 +134,14 @@ def solution_model(solution: Solution, *, bounds_error: bool = True) -> FusedCha
         A :class:`~astropy.modeling.CompoundModel` ``to_paper | correction | chip_to_meta``
         evaluated by a fused compiled kernel (:mod:`wfc3gwcs.fast`). Inputs ``(x, y)``
         0-based (centre of first pixel at 0), outputs meta ``(X, Y)`` in the paper's
-        convention; exact ``inverse`` (also fused); the chip as ``bounding_box``.
+        convention; exact ``inverse`` derived from the current parameters (also fused);
+        the chip as ``bounding_box``.
     """
     correction = correction_model(solution, bounds_error=bounds_error)
     chain = to_paper_model() | correction | chip_to_meta_model(solution)
     chain.name = f"wfc3uvis_{solution.filter.lower()}_chip{solution.chip}"
     chain.inputs = ("x", "y")
     chain.outputs = ("X", "Y")
-    inverse = meta_to_chip_model(solution) | correction.inverse | from_paper_model()
-    inverse.name = f"{chain.name}_inverse"
-    inverse.inputs = ("X", "Y")
-    inverse.outputs = ("x", "y")
-    chain.inverse = fuse("distortion_inverse", inverse)
     half = PAPER_MINUS_ASTROPY
     chain.bounding_box = ModelBoundingBox(
         {"x": (-half, CHIP_SHAPE_XY[0] - half), "y": (-half, CHIP_SHAPE_XY[1] - half)}, chain,
@@ -153,7 +171,8 @@ def distortion_model(filter: str, chip: int, *, solution: Solution | None = None
         A :class:`~astropy.modeling.CompoundModel` (evaluated by a fused kernel):
         ``(x, y)`` in astropy/gwcs pixels (centre of first pixel at 0) -> meta-frame
         ``(X, Y)`` in the paper's convention (centre of pixel (1, 1) at (0.5, 0.5)), i.e.
-        what the paper's FORTRAN routine returns for that pixel. ``.inverse`` is exact.
+        what the authors' released routine returns for that pixel (with the bundled
+        released solution). ``.inverse`` is exact and follows parameter edits.
 
     Examples
     --------

@@ -1,7 +1,10 @@
-"""The distortion solution of one filter and chip, and the bundled Bellini et al. (2011) set.
+"""The distortion solution of one filter and chip, and the bundled Bellini et al. (2011) sets.
 
 A :class:`Solution` holds the numbers only (no models); :mod:`wfc3gwcs.distortion` turns
-it into a composable model chain. All position-like numbers are in the paper's pixel
+it into a composable model chain, always with the formulas of the authors' released
+routine. Two sets are bundled (:func:`bundled_solution`): ``"released"`` (the default), the
+released routine's numbers with its real look-up tables, and ``"paper"``, the printed
+Tables A and 3 with zero tables. All position-like numbers are in the paper's pixel
 convention (centre of pixel (1, 1) at (0.5, 0.5)).
 """
 
@@ -9,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+import json
 from functools import cache
 from importlib import resources
 from typing import Any, Literal
@@ -28,8 +32,12 @@ __all__ = [
     "normalize_filter",
 ]
 
-TableOrigin = Literal["zero", "fitted", "imported"]
-TABLE_ORIGINS: tuple[str, ...] = ("zero", "fitted", "imported")
+TableOrigin = Literal["released", "zero", "fitted", "imported"]
+TABLE_ORIGINS: tuple[str, ...] = ("released", "zero", "fitted", "imported")
+
+Source = Literal["released", "paper"]
+#: Bundled sets of numbers: the released routine's (default) and the paper as printed.
+SOURCES: tuple[str, ...] = ("released", "paper")
 
 CHIPS: tuple[int, ...] = (1, 2)
 
@@ -38,6 +46,22 @@ CHIPS: tuple[int, ...] = (1, 2)
 def _bundled_data() -> dict[str, Any]:
     text = resources.files("wfc3gwcs").joinpath("data/bellini2011.yaml").read_text()
     return yaml.safe_load(text)
+
+
+@cache
+def _released_data() -> dict[str, Any]:
+    text = resources.files("wfc3gwcs").joinpath("data/bellini2011_released.json").read_text()
+    data = json.loads(text)
+    from .models.lithographic import LithographicGrid
+
+    # The released node positions must be the grid's (Sect. 3): checked once, here.
+    for chip in CHIPS:
+        grid = LithographicGrid.for_chip(chip)
+        if not (np.array_equal(grid.x_nodes, data["x_nodes"])
+                and np.array_equal(grid.y_nodes, data["y_nodes"][str(chip)])):
+            raise RuntimeError(f"bundled released tables: node positions of chip {chip} are"
+                               " not those of LithographicGrid.for_chip; data file damaged?")
+    return data
 
 
 #: The 10 filters with a solution, in the paper's order.
@@ -109,9 +133,9 @@ class Solution:
         Table 3 terms; ``dx..D`` are used for chip 2 only.
     table_x, table_y : numpy.ndarray
         Look-up-table corrections (pixels), shape ``(18, 38)`` (rows in y, columns in x).
-    table_origin : {"zero", "fitted", "imported"}
-        Where the tables come from. The paper does not publish them, so the bundled
-        solution has ``"zero"`` tables.
+    table_origin : {"released", "zero", "fitted", "imported"}
+        Where the tables come from: the released routine's (the bundled default), none
+        (``"zero"``: e.g. the paper's printed numbers), fitted, or imported.
     provenance : dict
         Free-form provenance (bibcode, source tables, notes).
     """
@@ -163,12 +187,16 @@ class Solution:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def __repr__(self) -> str:
+        source = self.provenance.get("source", "")
+        tables = "zero tables" if not (self.table_x.any() or self.table_y.any()) else (
+            f"tables max {max(np.abs(self.table_x).max(), np.abs(self.table_y).max()):.3f} px")
+        return (f"<Solution {self.filter} chip {self.chip}: table_origin={self.table_origin!r},"
+                f" {tables}{', ' + source if source else ''}>")
 
-def bundled_solution(filter: str, chip: int) -> Solution:
-    """Return the Bellini et al. (2011) solution for ``filter`` and ``chip``.
 
-    Polynomial from Table A, linear terms from Table 3, zero look-up tables (the paper
-    does not publish their values).
+def bundled_solution(filter: str, chip: int, *, source: Source = "released") -> Solution:
+    """Return a bundled Bellini et al. (2011) solution for ``filter`` and ``chip``.
 
     Parameters
     ----------
@@ -176,9 +204,20 @@ def bundled_solution(filter: str, chip: int) -> Solution:
         One of :data:`FILTERS`, any case.
     chip : int
         1 (chip[1] = UVIS2) or 2 (chip[2] = UVIS1).
+    source : {"released", "paper"}
+        ``"released"`` (default): the numbers of the authors' released routine, what
+        published work used -- 4-decimal polynomials, its meta constants and its real
+        look-up tables (``table_origin="released"``). ``"paper"``: the paper as printed --
+        Table A (3 decimals), Table 3 (whose DY differs from the routine's for 8
+        filters) and zero tables. Both are evaluated with the released formulas; the
+        differences are tabulated in ``docs/conventions.md``.
     """
     name = normalize_filter(filter)
     chip = normalize_chip(chip)
+    if source == "released":
+        return _released_solution(name, chip)
+    if source != "paper":
+        raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
     data = _bundled_data()
     poly = data["polynomial"]["coefficients"][name][f"chip{chip}"]
     columns = data["linear"]["columns"]
@@ -187,8 +226,28 @@ def bundled_solution(filter: str, chip: int) -> Solution:
                             for c, v in zip(columns, values, strict=True)})
     provenance = {
         "bibcode": data["reference"]["bibcode"],
+        "source": "paper as printed",
         "polynomial": "Table A",
         "linear": "Table 3",
         "tables": "zero placeholder: values not published in the paper",
     }
     return Solution(name, chip, poly["a"], poly["b"], linear, provenance=provenance)
+
+
+def _released_solution(name: str, chip: int) -> Solution:
+    data = _released_data()
+    poly = data["poly"][name][str(chip)]
+    meta = data["meta"][name]
+    linear = LinearTerms(**{("scale" if k == "SCALE" else k): float(v)
+                            for k, v in meta.items()})
+    tables = data["tables"][name][str(chip)]
+    provenance = {
+        "bibcode": data["reference"]["bibcode"],
+        "source": "released routine",
+        "polynomial": "released routine (4 decimals; Table A is their 3-decimal rounding)",
+        "linear": "released routine meta constants (DY differs from Table 3 for 8 filters)",
+        "tables": "released routine look-up tables (0.001 px)",
+        "routine": data["reference"]["released_routine"],
+    }
+    return Solution(name, chip, poly["a"], poly["b"], linear, table_x=tables["dx"],
+                    table_y=tables["dy"], table_origin="released", provenance=provenance)

@@ -4,7 +4,7 @@ A cluster-like (Plummer) star field is observed in exposures dithered by ~1000 p
 roll angles; each exposure has its own pointing, roll jitter and scale ("breathing"). Both
 chips are simulated, chip[2] placed above chip[1] with the truth's chip[2]-to-chip[1] linear
 terms (which leave the ~35-px gap). True meta-frame positions are mapped to raw pixels with
-the *exact* inverse of the truth distortion (:class:`~wfc3gwcs.models.CorrectionInverse`), then
+the *exact* inverse of the truth distortion (:func:`~wfc3gwcs.distortion.correction_model`'s inverse), then
 magnitude-dependent noise and a few per cent of outliers are added.
 
 Everything is deterministic for a given :attr:`SimulationConfig.seed`. The output catalogs are
@@ -23,10 +23,9 @@ from typing import Any
 import numpy as np
 from astropy.table import Table
 
-from ..conventions import META_Y_OFFSET, PAPER_MINUS_ASTROPY, POLY_CENTRE
-from ..distortion import chip_to_meta_model
-from ..models.inverse import CorrectionInverse
-from ..models.lithographic import LithographicGrid, LithographicTable
+from ..conventions import META_Y_OFFSET, PAPER_MINUS_ASTROPY, PHI_CENTRE
+from ..distortion import chip_to_meta_model, correction_model
+from ..models.lithographic import LithographicGrid
 from ..solution import Solution, bundled_solution, normalize_filter
 from .gauge import normalise_gauge
 
@@ -232,11 +231,10 @@ def simulate(config: SimulationConfig | None = None, *,
     n_side = int(np.ceil(np.sqrt(config.dithers)))
     grid = (np.arange(n_side) - (n_side - 1) / 2) * config.dither
     offsets = np.array([(gx_, gy_) for gy_ in grid for gx_ in grid])[:config.dithers]
-    inverses = {c: CorrectionInverse(s.a, s.b, LithographicTable(s.table_x, s.table_y, chip=c),
-                                     bounds_error=False) for c, s in truth.items()}
+    inverses = {c: correction_model(s, bounds_error=False).inverse for c, s in truth.items()}
     # Centre of the two-chip meta frame (paper convention): chip[1] spans Y ~ 200..2251 and
     # chip[2] ~ 2290..4340.
-    meta_centre = np.array([POLY_CENTRE[0], POLY_CENTRE[1] + META_Y_OFFSET + 1050.0])
+    meta_centre = np.array([PHI_CENTRE[0], PHI_CENTRE[1] + META_Y_OFFSET + 1050.0])
     catalogs, exposures = [], []
     for r_index, roll in enumerate(config.rolls):
         for d_index, off in enumerate(offsets):
@@ -254,7 +252,8 @@ def simulate(config: SimulationConfig | None = None, *,
                 xc, yc = _meta_to_chip(sol, meta[:, 0], meta[:, 1])
                 near = (xc > -250) & (xc < 4350) & (yc > -250) & (yc < 2300)
                 idx = np.nonzero(near)[0]
-                x, y, ok = inverses[chip].solve(xc[idx], yc[idx])
+                x, y = inverses[chip](xc[idx], yc[idx])
+                ok = np.isfinite(x) & np.isfinite(y)
                 idx, x, y = idx[ok], x[ok], y[ok]
                 sig = sigma_star[idx]
                 x = x + sig * rng.standard_normal(idx.size)

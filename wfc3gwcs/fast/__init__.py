@@ -1,4 +1,4 @@
-"""The fast path: fused compiled kernels behind the composable chains."""
+"""The fast path: the solution's numerics as compiled kernels, and fused chains using them."""
 
 from .fused import KINDS, FusedChain, fuse, unfuse
 

@@ -3,22 +3,30 @@
 A :class:`FusedChain` *is* the composable :class:`~astropy.modeling.CompoundModel` (same
 tree, same sub-models, same parameters, indexable, composable, what ASDF stores); only its
 evaluation differs: when called on plain numbers it reads the current parameters off its
-sub-models and runs the fused kernel of :mod:`wfc3gwcs.fast.kernels` instead of one numpy
-pass per sub-model. Anything unusual (Quantity inputs, model sets, ``inputs_map``...) falls
-back to the generic compound evaluation. The kernel gives the chain's numbers to ~1e-12 px.
+sub-models (found by structure, :mod:`wfc3gwcs.fast.layout`) and runs a kernel of
+:mod:`wfc3gwcs.fast.kernels` instead of one numpy pass per sub-model. Anything unusual
+(Quantity inputs, model sets, ``inputs_map``...) falls back to the generic compound
+evaluation.
+
+A forward chain's ``inverse`` is derived from its *current* parameters, as astropy derives
+``Shift(1).inverse``: each access after an edit gives the inverse of the edited chain, and
+a fused inverse obtained from a forward chain keeps reading that chain's parameters.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from astropy.modeling import CompoundModel
-from astropy.modeling.models import Polynomial2D
 
-from ..conventions import POLY_CENTRE, POLY_NORM
-from ..models.inverse import EDGE_SLACK, ZONE_SLACK
-from ..models.lithographic import LithographicTable
-from ..models.polynomial import TERM_PARAMETERS
 from . import kernels
+from .layout import forward_layout, inverse_layout, rebuild
+from .pieces import (
+    EDGE_SLACK,
+    ZONE_SLACK,
+    flat_pair,
+    inverse_affines,
+    readonly,
+)
 
 __all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "unfuse"]
 
@@ -27,42 +35,17 @@ KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
 
 _CALL_KWARGS = {"with_bounding_box", "fill_value"}
 
-#: Inputs of at least this many points run on all cores; fewer run serially.
-PARALLEL_MIN: int = 20_000
-
-
-def _grid_arrays(table: LithographicTable):
-    grid = table.grid
-    xstart = np.concatenate([[0], np.cumsum(grid.x_cells)[:-1]]).astype(np.int64)
-    ystart = np.concatenate([[0], np.cumsum(grid.y_cells)[:-1]]).astype(np.int64)
-    return (np.ascontiguousarray(grid.x_edges), xstart, grid.x_cells.astype(np.int64),
-            np.ascontiguousarray(grid.x_nodes), np.ascontiguousarray(grid.y_edges), ystart,
-            grid.y_cells.astype(np.int64), np.ascontiguousarray(grid.y_nodes))
-
-
-_POLY_NAMES: tuple[str, ...] = Polynomial2D(3).param_names
-
-
-def _astropy_order(coeffs) -> list[float]:
-    """Table A coefficients (w = 1..9) as ``Polynomial2D(3).parameters``."""
-    by_name = dict(zip(TERM_PARAMETERS, map(float, coeffs), strict=True))
-    return [by_name.get(name, 0.0) for name in _POLY_NAMES]
-
-
-def _affine(model) -> list[float]:
-    m = model.matrix.value
-    t = model.translation.value
-    return [m[0, 0], m[0, 1], m[1, 0], m[1, 1], t[0], t[1]]
-
-
 _IDENTITY = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
+_NO_T = np.zeros(10)
+_NO_S = np.zeros(7)
+_NO_JAC = np.empty((4, 0))
 
 
-def _parameter_objects(chain: CompoundModel, names) -> list:
-    """The ``Parameter`` objects of the sub-models ``names`` of ``chain``, in order."""
+def _parameter_objects(leaves) -> list:
+    """The ``Parameter`` objects of ``leaves``, in order."""
     objs = []
-    for name in names:
-        leaf = chain[name]
+    for leaf in leaves:
         objs += [getattr(leaf, p) for p in leaf.param_names]
     return objs
 
@@ -93,7 +76,7 @@ class ParameterValues:
     Reading ~40 parameters through ``Parameter.value`` costs ~25 us, too much for a one-point
     call. Assigning a parameter replaces the array it is stored in, and an in-place edit of
     an array-valued one changes its bytes: both are checked (~3 us) before the cached vector
-    is reused.
+    is reused (the same object is returned while nothing changed).
     """
 
     def __init__(self, objs):
@@ -115,14 +98,6 @@ class ParameterValues:
         return self._vector
 
 
-#: Length of the forward vector's head: two shifts, two centres, two norms, 2 x 10
-#: polynomial coefficients (see :mod:`wfc3gwcs.fast.kernels`).
-_HEAD = 26
-
-_FORWARD_LEAVES = ("to_paper_x", "to_paper_y", "centre_x", "centre_y", "norm_x", "norm_y",
-                   "poly_x", "poly_y")
-
-
 class FusedChain(CompoundModel):
     """A distortion chain (or its inverse) evaluated by a fused compiled kernel.
 
@@ -139,117 +114,161 @@ class FusedChain(CompoundModel):
             raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
         super().__init__(op, left, right, name=name)
         self.kind = kind
-        self._objs = None
+        layout = forward_layout(self) if kind == "distortion" else inverse_layout(self)
+        if layout is None:
+            raise ValueError(f"not a {kind} chain of wfc3gwcs.fast.layout: {self!r}")
+        self.layout = layout
+        self._forward = None  # for an inverse derived from a forward chain
         self._values = None
+        self._q_cache = None
         self._inverse_cache = None
-        self._grid_cache = None
-        self._table_model = None
 
-    # -- parameters read off the live sub-models -------------------------------------
-    def _table(self) -> LithographicTable:
-        # Sub-models of a compound model cannot be swapped, so the lookup is done once.
-        if self._table_model is None:
-            self._table_model = (self["lithographic_table"] if self.kind == "distortion"
-                                 else self["correction_inverse"].table)
-        return self._table_model
+    # -- public accessors (what FastWCS reads) ----------------------------------------
+    @property
+    def table(self):
+        """The chain's :class:`~wfc3gwcs.models.LithographicTable` (shared, read-only)."""
+        if self.kind == "distortion":
+            return self.layout.table
+        return self.layout.table_inverse.table
 
-    def _kernel_args(self):
-        table = self._table()
-        key = (table.grid, table.table_x, table.table_y)
-        cached = self._grid_cache
-        if cached is None or any(a is not b for a, b in zip(cached[0], key, strict=True)):
-            tx = np.ascontiguousarray(table.table_x)
-            ty = np.ascontiguousarray(table.table_y)
-            # True or None: numba compiles the None case without the table code.
-            cached = (key, (_grid_arrays(table), tx, ty, None if table.is_zero else True))
-            self._grid_cache = cached
-        return cached[1]
+    def table_arrays(self) -> tuple:
+        """``(g, tx, ty, use_table)``: the table as the kernels take it."""
+        table = self.table
+        return (table.grid.kernel_arrays, readonly(table.table_x), readonly(table.table_y),
+                not table.is_zero)
 
-    def _forward_params(self) -> np.ndarray:
-        """Kernel parameter vector (see :mod:`wfc3gwcs.fast.kernels`), read live (a new,
-        writeable array)."""
-        if self._objs is None:
-            names = self.submodel_names
-            chip = (_parameter_objects(self, ["chip2_to_chip1"]) if "chip2_to_chip1" in names
-                    else None)
-            self._objs = (_parameter_objects(self, _FORWARD_LEAVES), chip,
-                          _parameter_objects(self, ["to_meta"]))
-            self._values = ParameterValues(self._objs[0] + (chip or [])
-                                           + self._objs[2])
+    def forward_params(self) -> np.ndarray:
+        """The forward kernel vector ``p``, read live (a read-only array, the same object
+        while no parameter changed). For an inverse chain: that of the chain it inverts."""
+        if self.kind == "distortion_inverse":
+            return self._inverse_vectors()[1]
+        if self._values is None:
+            self._values = ParameterValues(_parameter_objects(self.layout.leaves))
         v = self._values()
-        if self._objs[1] is None:  # chip 1: identity in place of chip2_to_chip1
-            return np.concatenate([v[:_HEAD], _IDENTITY, v[_HEAD:]])
-        return v.copy()
+        if self.layout.chip_affine is None:  # chip 1: identity in place of chip2_to_chip1
+            key = self._q_cache
+            if key is None or key[0] is not v:
+                full = np.concatenate([v[:26], _IDENTITY, v[26:]])
+                full.flags.writeable = False
+                self._q_cache = key = (v, full)
+            return key[1]
+        return v
 
-    def _fused_forward(self, x, y, fill):
-        g, tx, ty, has_table = self._kernel_args()
-        p = self._forward_params()
-        out_x, out_y = np.empty_like(x), np.empty_like(y)
-        kernel = (kernels.distortion_forward if x.size >= PARALLEL_MIN
-                  else kernels.distortion_forward_serial)
-        bad = kernel(p, g, tx, ty, has_table, x, y, out_x, out_y, fill)
-        return out_x, out_y, bad
+    def inverse_params(self) -> tuple[np.ndarray, np.ndarray, float, float, int]:
+        """``(q, p, reach, tolerance, max_iterations)`` of the inverse kernel, read live."""
+        q, p = self._inverse_vectors()
+        inv = self._solver()
+        reach = 1.5 * self.table.reach + 1e-9
+        return q, p, reach, inv.tolerance, inv.max_iterations
 
-    def _inverse_params(self):
-        if self._objs is None:
-            names = self.submodel_names
-            chip = (_parameter_objects(self, ["chip2_to_chip1_inverse"])
-                    if "chip2_to_chip1_inverse" in names else [])
-            self._objs = (self["correction_inverse"], bool(chip))
-            self._values = ParameterValues(
-                _parameter_objects(self, ["to_meta_inverse"]) + chip
-                + _parameter_objects(self, ["from_paper_x", "from_paper_y"]))
-        inv, has_chip = self._objs
-        v = self._values()
-        key = (v, inv.a.tobytes(), inv.b.tobytes())
-        cached = self._inverse_cache
-        if cached is None or cached[0][0] is not v or cached[0][1:] != key[1:]:
-            # v: to_meta^-1 (6 floats), chip2_to_chip1^-1 (6, chip 2 only), the two shifts
-            q = np.concatenate([v[:6], v[6:12] if has_chip else _IDENTITY])
-            shifts = v[12:] if has_chip else v[6:]
-            (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-            # Forward layout for Newton: shifts (astropy -> paper), centres, norms,
-            # polynomials.
-            p = np.array([-shifts[0], -shifts[1], -cx, -cy, 1.0 / nx, 1.0 / ny,
-                          *_astropy_order(inv.a), *_astropy_order(inv.b), *_IDENTITY,
-                          *_IDENTITY])
-            cached = (key, q, p)
-            self._inverse_cache = cached
-        return cached[1], cached[2].copy(), inv
+    def _solver(self):
+        if self.kind == "distortion_inverse":
+            return self.layout.table_inverse
+        return self.layout.table_step.inverse
 
-    def _fused_inverse(self, X, Y, fill):
-        q, p, inv = self._inverse_params()
-        g, tx, ty, has_table = self._kernel_args()
-        reach = 0.0
-        if has_table:
-            reach = 1.5 * max(np.abs(tx).max(), np.abs(ty).max()) + 1e-9
-        out_x, out_y = np.empty_like(X), np.empty_like(Y)
-        kernel = (kernels.distortion_inverse if X.size >= PARALLEL_MIN
-                  else kernels.distortion_inverse_serial)
-        bad = kernel(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill,
-                     inv.tolerance, inv.max_iterations, ZONE_SLACK, EDGE_SLACK)
-        return out_x, out_y, bad
+    def _inverse_vectors(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.kind == "distortion" or self._forward is not None:
+            forward = self if self.kind == "distortion" else self._forward
+            p = forward.forward_params()
+            cached = forward._inverse_cache
+            if cached is None or cached[0] is not p:
+                cached = (p, inverse_affines(p))
+                forward._inverse_cache = cached
+            return cached[1], p
+        if self._values is None:
+            lay = self.layout
+            leaves = [lay.meta_affine] + ([lay.chip_affine] if lay.chip_affine else [])
+            leaves += list(lay.from_paper)
+            self._values = (ParameterValues(_parameter_objects(leaves)),
+                            ParameterValues(_parameter_objects(
+                                lay.polynomial_inverse.parts.leaves)))
+        own, poly = self._values[0](), self._values[1]()
+        cached = self._q_cache
+        if cached is None or cached[0] is not own or cached[1] is not poly:
+            has_chip = self.layout.chip_affine is not None
+            q = np.concatenate([own[:6], own[6:12] if has_chip else _IDENTITY])
+            shifts = own[12:14] if has_chip else own[6:8]
+            p = np.concatenate([-shifts, poly, _IDENTITY, _IDENTITY])
+            cached = (own, poly, q, p)
+            self._q_cache = cached
+        return cached[2], cached[3]
+
+    # -- the derived inverse -----------------------------------------------------------
+    @property
+    def inverse(self):
+        if self.kind == "distortion_inverse":
+            return CompoundModel(self.op, self.left, self.right).inverse
+        p = self.forward_params()
+        cached = getattr(self, "_derived", None)
+        if cached is not None and cached[0] is p:
+            return cached[1]
+        lay = self.layout
+        parts = [lay.meta_affine.inverse]
+        if lay.chip_affine is not None:
+            parts.append(lay.chip_affine.inverse)
+        parts += [lay.polynomial_step.inverse, lay.table_step.inverse,
+                  (lay.to_paper[0] & lay.to_paper[1]).inverse]
+        plain = parts[0]
+        for part in parts[1:]:
+            plain = plain | part
+        plain.name = f"{self.name}_inverse" if self.name else None
+        plain.inputs = self.outputs
+        plain.outputs = self.inputs
+        fused = fuse("distortion_inverse", plain)
+        fused._forward = self
+        self._derived = (p, fused)
+        return fused
 
     # -- evaluation -------------------------------------------------------------------
     def _bounds_error(self) -> bool:
         if self.kind == "distortion":
-            return self["lithographic_table"].bounds_error
-        return self["correction_inverse"].bounds_error
+            return self.layout.table.bounds_error
+        return self.layout.table_inverse.bounds_error
+
+    def _run_forward(self, x, y, fill):
+        g, tx, ty, use_table = self.table_arrays()
+        out_x, out_y = np.empty_like(x), np.empty_like(y)
+        bad = kernels.run(kernels.forward,
+                          (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
+                           0), (x, y), (out_x, out_y), (fill,), jac=_NO_JAC)
+        return out_x, out_y, bad
+
+    def _run_inverse(self, X, Y, fill):
+        q, p, reach, tol, max_iter = self.inverse_params()
+        g, tx, ty, use_table = self.table_arrays()
+        out_x, out_y = np.empty_like(X), np.empty_like(Y)
+        bad = kernels.run(kernels.inverse,
+                          (q, p, g, tx, ty, use_table, reach, _NO_T, _NO_S, _NO_BOX, 0),
+                          (X, Y), (out_x, out_y),
+                          (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+        return out_x, out_y, bad
 
     def __call__(self, *args, **kwargs):
         if len(args) == 2 and any(map(is_dask, args)) and not set(kwargs) - _CALL_KWARGS:
             return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
         if len(args) != 2 or set(kwargs) - _CALL_KWARGS or not _plain(args):
             return super().__call__(*args, **kwargs)
+        masked = _mask_of(args)
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
-        a, b, shape = flat_pair(args[0], args[1])
+        a, b, shape = flat_pair(np.ma.getdata(args[0]), np.ma.getdata(args[1]))
+        if masked is not None:
+            a, b = a.copy(), b.copy()
+            a[masked.ravel()] = np.nan  # masked in -> masked out, never evaluated
+            b[masked.ravel()] = np.nan
         strict = self._bounds_error() and not with_bbox
         kernel_fill = np.nan if strict else fill
         if self.kind == "distortion":
-            out_x, out_y, bad = self._fused_forward(a, b, kernel_fill)
+            out_x, out_y, bad = self._run_forward(a, b, kernel_fill)
         else:
-            out_x, out_y, bad = self._fused_inverse(a, b, kernel_fill)
+            out_x, out_y, bad = self._run_inverse(a, b, kernel_fill)
+        if masked is not None:
+            flat = masked.ravel()
+            bad_real = np.isnan(out_x) & ~flat
+            if strict and bad_real.any():
+                raise ValueError(self._bad_message(a, b, bad_real))
+            return (np.ma.array(out_x.reshape(shape), mask=masked),
+                    np.ma.array(out_y.reshape(shape), mask=masked))
         if bad and strict:
             raise ValueError(self._bad_message(a, b, np.isnan(out_x) | np.isnan(out_y)))
         if shape == ():
@@ -260,14 +279,14 @@ class FusedChain(CompoundModel):
         i = int(np.argmax(bad))
         n = int(bad.sum())
         if self.kind == "distortion":
-            (x0, x1), (y0, y1) = self._table().grid.domain
-            shift = _values(self._objs[0][:2])
+            (x0, x1), (y0, y1) = self.table.grid.domain
+            sx, sy = (float(s.offset.value) for s in self.layout.to_paper)
             return (
                 f"{n} point(s) outside the chip or non-finite, first (x, y) ="
                 f" ({float(a[i])!r}, {float(b[i])!r}) (astropy pixels); valid:"
-                f" {x0 - shift[0]} <= x <= {x1 - shift[0]}, {y0 - shift[1]} <= y <="
-                f" {y1 - shift[1]}, finite. Pass bounds_error=False (or"
-                " with_bounding_box=True) to get NaN there instead."
+                f" {x0 - sx} <= x <= {x1 - sx}, {y0 - sy} <= y <= {y1 - sy}, finite."
+                " Pass bounds_error=False (or with_bounding_box=True) to get NaN there"
+                " instead."
             )
         return (
             f"{n} point(s) have no preimage on the chip (non-finite, off the detector or not"
@@ -283,11 +302,14 @@ class FusedChain(CompoundModel):
 
     def __reduce__(self):
         return (_rebuild, (self.kind, self.op, self.left, self.right, self.name,
-                           self._user_inverse, self._user_bounding_box))
+                           self._user_inverse, self._user_bounding_box, self.inputs,
+                           self.outputs))
 
 
-def _rebuild(kind, op, left, right, name, inverse, bbox):
+def _rebuild(kind, op, left, right, name, inverse, bbox, inputs=None, outputs=None):
     model = FusedChain(kind, op, left, right, name=name)
+    if inputs is not None:
+        model.inputs, model.outputs = inputs, outputs
     if inverse is not None:
         model.inverse = inverse
     if bbox is not None:
@@ -295,20 +317,16 @@ def _rebuild(kind, op, left, right, name, inverse, bbox):
     return model
 
 
-def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
-    """Broadcast two inputs and return them as 1-D contiguous float64 arrays and the shape.
-
-    Avoids handing numba the read-only-warning views of ``np.broadcast_arrays`` (their
-    flags send numba's dispatcher down a slow path, ~1 ms a call).
-    """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    if a.shape != b.shape:
-        shape = np.broadcast_shapes(a.shape, b.shape)
-        a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
-        a, b = np.array(a, order="C"), np.array(b, order="C")
-    shape = a.shape
-    return np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1), shape
+def _mask_of(args):
+    """The combined mask of masked-array inputs (broadcast), or None if none is masked."""
+    masks = [np.ma.getmaskarray(a) for a in args if isinstance(a, np.ma.MaskedArray)]
+    if not masks:
+        return None
+    shape = np.broadcast_shapes(*(np.shape(a) for a in args))
+    mask = np.zeros(shape, dtype=bool)
+    for m in masks:
+        mask |= np.broadcast_to(m, shape)
+    return mask
 
 
 def is_dask(a) -> bool:
@@ -341,22 +359,10 @@ def _plain(args) -> bool:
 
 def fuse(kind: str, chain: CompoundModel) -> FusedChain:
     """Return ``chain`` as a :class:`FusedChain` of ``kind`` (same sub-models, name, inputs,
-    outputs, inverse and bounding box)."""
-    fused = FusedChain(kind, chain.op, chain.left, chain.right, name=chain.name)
-    fused.inputs, fused.outputs = chain.inputs, chain.outputs
-    if chain._user_inverse is not None:
-        fused.inverse = chain._user_inverse
-    if chain._user_bounding_box is not None:
-        fused.bounding_box = chain.bounding_box
-    return fused
+    outputs, inverse and bounding box); ``ValueError`` if it is not such a chain."""
+    return rebuild(chain, chain.left, chain.right, FusedChain, kind)
 
 
 def unfuse(chain: FusedChain) -> CompoundModel:
     """Return the plain :class:`~astropy.modeling.CompoundModel` of a fused chain."""
-    plain = CompoundModel(chain.op, chain.left, chain.right, name=chain.name)
-    plain.inputs, plain.outputs = chain.inputs, chain.outputs
-    if chain._user_inverse is not None:
-        plain.inverse = chain._user_inverse
-    if chain._user_bounding_box is not None:
-        plain.bounding_box = chain.bounding_box
-    return plain
+    return rebuild(chain, chain.left, chain.right)

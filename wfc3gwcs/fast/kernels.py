@@ -1,67 +1,109 @@
-"""Compiled (numba) kernels of the distortion chain and its inverse.
+"""The numerics of the solution, written once: compiled (numba) kernels.
 
-Each kernel does, point by point and in one pass, what the composable chain of
-:mod:`wfc3gwcs.distortion` does with one numpy array per step. They take plain float64
-arrays and parameter vectors (see :mod:`wfc3gwcs.fast.fused` for how these are read off the
-chain's models) and run in parallel over points. ``has_table`` is ``True`` or ``None``: with
-``None`` numba prunes the table code at compile time (a separate specialisation), so the
-zero-table case carries none of it.
+Every path evaluates the Bellini et al. (2011) solution through the two kernels of this
+module -- :func:`forward` (detector -> meta, optionally -> sky, optionally with the
+Jacobian) and :func:`inverse` (meta or sky -> detector) -- or through the pieces they are
+made of: the fused chains and :class:`~wfc3gwcs.wcs.fastwcs.FastWCS`, the plain models'
+look-up table and inverses (:mod:`wfc3gwcs.models`), pixel area maps and the
+self-calibration. The formulas are those of the authors' released routine (issue 10 of the
+project; ``docs/conventions.md``), paper convention (centre of pixel (1, 1) at (0.5, 0.5)):
 
-Parameter vector ``p`` of the forward chain (all positions in pixels):
+1. look-up table at the raw position: bilinear between the nodes of the point's zone
+   (x lines belong to the zone right of them, the y line to the zone below it);
+   ``u = x + dxt``, ``v = y + dyt``;
+2. polynomial at the table-corrected position: ``xc = u + P_a(u~, v~)``,
+   ``yc = v + P_b(u~, v~)`` with ``u~ = (u - 2048)/2048``, ``v~ = (v - 1025)/1025``;
+3. two affine maps: chip[2] -> chip[1] (identity for chip 1), then the meta frame.
+
+Each kernel is compiled once (``nogil``, serial) and :func:`run` splits large inputs into
+contiguous chunks run by a small thread pool, so serial and threaded results are identical
+by construction and numba's threading layers are never used.
+
+Parameter vector ``p`` of the forward chain (pixels):
 
 ====== ==========================================================================
 index  meaning
 ====== ==========================================================================
 0, 1   to_paper shifts (x, y): astropy -> paper convention (+0.5)
-2, 3   polynomial centre shifts (-2048, -1024)
-4, 5   polynomial normalisation scales (1/2048, 1/1024)
+2, 3   polynomial centre shifts (-2048, -1025)
+4, 5   polynomial normalisation scales (1/2048, 1/1025)
 6-15   poly_x ``Polynomial2D`` parameters in astropy order c0_0 c1_0 c2_0 c3_0 c0_1
        c0_2 c0_3 c1_1 c1_2 c2_1
 16-25  poly_y, same order
 26-31  first affine (chip2_to_chip1, identity for chip 1): m00 m01 m10 m11 t0 t1
 32-37  second affine (to_meta): m00 m01 m10 m11 t0 t1
 ====== ==========================================================================
+
+``q`` (inverse): the inverse of the second affine, then of the first (12 values).
+``g``: the table grid (:func:`grid_arrays`). ``t``: meta -> tangent (``-X0, -Y0``, two
+plate scales in arcsec/px, conformal m00 m01 m10 m11 t0 t1). ``s``: :func:`sky_params`.
 """
 
 from __future__ import annotations
 
 import math
-import types
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+__all__ = [
+    "FORWARD_DELTA",
+    "FORWARD_JACOBIAN",
+    "FORWARD_SKY",
+    "INVERSE_SKY",
+    "N_PARAMS",
+    "USE_BOX",
+    "forward",
+    "grid_arrays",
+    "inverse",
+    "run",
+    "sky_params",
+]
 
 N_PARAMS = 38
 
+#: ``mode`` bits of :func:`forward` and :func:`inverse`.
+USE_BOX = 1          # points outside ``box`` (astropy pixels) get ``fill``
+FORWARD_SKY = 2      # forward: continue meta -> tangent -> sky (outputs ra, dec in deg)
+FORWARD_JACOBIAN = 4  # forward: also write d(X, Y)/d(x, y) into ``jac`` (4, n)
+FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
+INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
-def _compile(func):
-    """Return the parallel and the serial compiled kernel of ``func``.
-
-    numba keys its on-disk cache by the Python function's qualified name, so the serial
-    variant is compiled from a copy with a name of its own: otherwise the two would share
-    (and overwrite) one cache entry and the "parallel" kernel could load serial code.
-    """
-    serial = types.FunctionType(func.__code__, func.__globals__, func.__name__ + "_serial",
-                                func.__defaults__, func.__closure__)
-    serial.__qualname__ = func.__qualname__ + "_serial"
-    return (njit(cache=True, parallel=True, error_model="numpy")(func),
-            njit(cache=True, error_model="numpy")(serial))
-
-#: Points per chunk of the inverse kernels (temporaries stay in cache; chunks run in
-#: parallel).
-CHUNK = 2048
-
-#: Fixed-point steps before the single Newton step of the vectorised inverse: each step
-#: brings the seed ~15x closer, so after 6 the Newton step is ~1e-4 px and leaves < 1e-12.
+#: Fixed-point steps before the single Newton step of the branch-free polynomial inverse:
+#: each step brings the seed ~15x closer, so after 6 the Newton step is ~1e-4 px and
+#: leaves < 1e-12.
 FAST_SEED_STEPS = 6
 
-#: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the Table A polynomials over a chip:
-#: their second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1024**2 = 6e-6 /px), so 1e-4
-#: holds with a factor 10 to spare (checked by the tests for all 20 solutions).
+#: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the polynomials over a chip: their
+#: second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1025**2 = 6e-6 /px), so 1e-4 holds
+#: with a factor 10 to spare (checked by the tests for all 20 solutions).
 NEWTON_CURVATURE = 1e-4
 
+#: Points per chunk of the inverse's branch-free pass (temporaries stay in cache).
+CHUNK = 2048
 
-@njit(cache=True, inline="always", error_model="numpy")
+
+def _jit(func):
+    """``njit`` a kernel entry point: ``nogil``, cached on disk where numba can write.
+
+    numba caches next to the source or, if that is read-only, in the user's cache folder;
+    with neither (a read-only install and no writable HOME) it cannot cache at all, and
+    the kernel is compiled in memory instead of failing at import.
+    """
+    try:
+        return njit(cache=True, nogil=True, error_model="numpy")(func)
+    except RuntimeError:  # "cannot cache function ...: no locator available"
+        return njit(cache=False, nogil=True, error_model="numpy")(func)
+
+
+_inline = njit(inline="always", error_model="numpy")
+
+
+# -- polynomial ------------------------------------------------------------------------
+
+@_inline
 def _poly(c, o, u, v):
     # Polynomial2D(3), parameters c[o:o+10] in astropy order.
     return (c[o] + u * (c[o + 1] + u * (c[o + 2] + u * c[o + 3]))
@@ -69,7 +111,7 @@ def _poly(c, o, u, v):
             + u * v * (c[o + 7] + v * c[o + 8] + u * c[o + 9]))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _poly_grad(c, o, u, v):
     du = (c[o + 1] + 2.0 * c[o + 2] * u + 3.0 * c[o + 3] * u * u
           + v * (c[o + 7] + v * c[o + 8] + 2.0 * u * c[o + 9]))
@@ -78,36 +120,76 @@ def _poly_grad(c, o, u, v):
     return du, dv
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _zone(edges, v):
-    # Zone index; a point on a line belongs to the zone above it.
+@_inline
+def _poly_step(p, u, v):
+    """``(u, v) + P(u, v)``: the polynomial correction at the table-corrected position."""
+    s = (u + p[2]) * p[4]
+    t = (v + p[3]) * p[5]
+    return u + _poly(p, 6, s, t), v + _poly(p, 16, s, t)
+
+
+@_inline
+def _poly_residual(p, u, v, xc, yc):
+    """Residual ``u + P(u) - xc`` and its Jacobian, for the polynomial step."""
+    s = (u + p[2]) * p[4]
+    t = (v + p[3]) * p[5]
+    pxu, pxv = _poly_grad(p, 6, s, t)
+    pyu, pyv = _poly_grad(p, 16, s, t)
+    return (u + _poly(p, 6, s, t) - xc, v + _poly(p, 16, s, t) - yc,
+            1.0 + pxu * p[4], pxv * p[5], pyu * p[4], 1.0 + pyv * p[5])
+
+
+# -- look-up table ---------------------------------------------------------------------
+#
+# ``g`` = (x_edges, x_start, x_count, x_nodes, y_edges, y_start, y_count, y_nodes, upper):
+# per axis the zone edges (detector edges included), the first table column/row and the
+# number of nodes of each zone, the node positions; ``upper[axis]`` is 1 if a point on a
+# line belongs to the zone above/right of it, 0 if to the zone below/left.
+
+def grid_arrays(grid) -> tuple:
+    """Return the kernel form ``g`` of a :class:`~wfc3gwcs.models.LithographicGrid`."""
+    def axis(edges, cells, nodes):
+        start = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int64)
+        return (np.array(edges, dtype=float), start, np.array(cells, dtype=np.int64),
+                np.array(nodes, dtype=float))
+
+    upper = np.array([grid.x_line_zone == "upper", grid.y_line_zone == "upper"],
+                     dtype=np.int64)
+    return (*axis(grid.x_edges, grid.x_cells, grid.x_nodes),
+            *axis(grid.y_edges, grid.y_cells, grid.y_nodes), upper)
+
+
+@_inline
+def _zone(edges, v, upper):
+    # Zone index of v; a point on a line belongs to the zone above it if ``upper``.
     z = 0
     for k in range(1, edges.size - 1):
-        if v >= edges[k]:
-            z = k
+        if upper:
+            z += v >= edges[k]
+        else:
+            z += v > edges[k]
     return z
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _interval(nodes, start, count, v):
-    # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count).
+    # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count);
+    # beyond the zone's outer nodes the end interval is extended linearly.
     if count == 1:
         return start, start, 0.0, 0.0
     i0 = start
     for k in range(start + 1, start + count - 1):
-        if v >= nodes[k]:
-            i0 = k
+        i0 += v >= nodes[k]
     i1 = i0 + 1
     inv = 1.0 / (nodes[i1] - nodes[i0])
     return i0, i1, (v - nodes[i0]) * inv, inv
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _table(g, tx, ty, x, y, zx, zy):
-    """Bilinear table values and Jacobian at (x, y) inside zones (zx, zy)."""
-    _, xstart, xcount, xnodes, _, ystart, ycount, ynodes = g
-    i0, i1, t, kx = _interval(xnodes, xstart[zx], xcount[zx], x)
-    j0, j1, s, ky = _interval(ynodes, ystart[zy], ycount[zy], y)
+    """Bilinear table values and their Jacobian at (x, y) inside zones (zx, zy)."""
+    i0, i1, t, kx = _interval(g[3], g[1][zx], g[2][zx], x)
+    j0, j1, s, ky = _interval(g[7], g[5][zy], g[6][zy], y)
     a00, a01, a10, a11 = tx[j0, i0], tx[j0, i1], tx[j1, i0], tx[j1, i1]
     b00, b01, b10, b11 = ty[j0, i0], ty[j0, i1], ty[j1, i0], ty[j1, i1]
     abot, atop = a00 + t * (a01 - a00), a10 + t * (a11 - a10)
@@ -121,69 +203,45 @@ def _table(g, tx, ty, x, y, zx, zy):
     return vx, vy, vxx, vxy, vyx, vyy
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _forward_point(p, g, tx, ty, has_table, x, y):
-    xp = x + p[0]
-    yp = y + p[1]
-    u = (xp + p[2]) * p[4]
-    v = (yp + p[3]) * p[5]
-    xc = xp + _poly(p, 6, u, v)
-    yc = yp + _poly(p, 16, u, v)
-    if has_table is not None:
-        xedges, yedges = g[0], g[4]
-        lx, ly, _, _, _, _ = _table(g, tx, ty, xp, yp, _zone(xedges, xp), _zone(yedges, yp))
-        xc += lx
-        yc += ly
-    x1 = p[26] * xc + p[27] * yc + p[30]
-    y1 = p[28] * xc + p[29] * yc + p[31]
-    return p[32] * x1 + p[33] * y1 + p[36], p[34] * x1 + p[35] * y1 + p[37]
+@_inline
+def _table_at(g, tx, ty, x, y):
+    """Table values and Jacobian at (x, y), each point in its own zone."""
+    zx = _zone(g[0], x, g[8][0])
+    zy = _zone(g[4], y, g[8][1])
+    return _table(g, tx, ty, x, y, zx, zy)
 
 
-def _distortion_forward(p, g, tx, ty, has_table, x, y, out_x, out_y, fill):
-    """Detector (astropy pixels) -> meta (paper). Returns the count of off-chip points.
+@_inline
+def _snap(edges, z, v, slack, upper):
+    """``v`` moved into zone ``z`` if within ``slack`` of it, and whether it was.
 
-    Off-chip or non-finite points get ``fill`` in both outputs.
+    A zone owns the line at its lower edge if ``upper`` (else the line at its upper edge);
+    detector edges always belong to their zone.
     """
-    xedges, yedges = g[0], g[4]
-    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
-    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
-    n = x.size
-    bad = np.zeros(n, dtype=np.bool_)
-    for i in prange(n):
-        xp = x[i] + p[0]
-        yp = y[i] + p[1]
-        if not (xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi):
-            out_x[i] = fill
-            out_y[i] = fill
-            bad[i] = True
-            continue
-        out_x[i], out_y[i] = _forward_point(p, g, tx, ty, has_table, x[i], y[i])
-    return bad.sum()
+    last = edges.size - 2
+    lo = edges[z]
+    hi = edges[z + 1]
+    if upper:
+        top = hi if z == last else np.nextafter(hi, -np.inf)
+        bottom = lo
+    else:
+        top = hi
+        bottom = lo if z == 0 else np.nextafter(lo, np.inf)
+    inside = v >= bottom - slack and v <= top + slack
+    if inside:
+        v = min(max(v, bottom), top)
+    return v, inside
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _poly_residual(p, x, y, xc, yc):
-    """Residual ``x + P(x) - xc`` and its Jacobian, for the polynomial alone."""
-    u = (x + p[2]) * p[4]
-    v = (y + p[3]) * p[5]
-    pxu, pxv = _poly_grad(p, 6, u, v)
-    pyu, pyv = _poly_grad(p, 16, u, v)
-    return (x + _poly(p, 6, u, v) - xc, y + _poly(p, 16, u, v) - yc,
-            1.0 + pxu * p[4], pxv * p[5], pyu * p[4], 1.0 + pyv * p[5])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
+@_inline
+def _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter):
+    # Solve (x, y) + T_z(x, y) = (u, v) with the bilinear form of zones (zx, zy).
+    x, y = u, v
     for _ in range(max_iter):
-        fx, fy, j11, j12, j21, j22 = _poly_residual(p, x, y, xc, yc)
-        if use_table:
-            lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
-            fx += lx
-            fy += ly
-            j11 += lxx
-            j12 += lxy
-            j21 += lyx
-            j22 += lyy
+        lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
+        fx = x + lx - u
+        fy = y + ly - v
+        j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
         det = j11 * j22 - j12 * j21
         sx = (j22 * fx - j12 * fy) / det
         sy = (j11 * fy - j21 * fx) / det
@@ -193,184 +251,100 @@ def _newton(p, g, tx, ty, use_table, zx, zy, xc, yc, x, y, tol, max_iter):
             return x, y, False
         if abs(sx) < tol and abs(sy) < tol:
             return x, y, True
-        # On the smooth polynomial Newton converges quadratically: the error left after a
-        # step s is below NEWTON_CURVATURE * s**2, so a step of 1e-3 px already leaves
-        # < 1e-10 px and the confirming step can be skipped.
-        if use_table is False and NEWTON_CURVATURE * (sx * sx + sy * sy) < tol:
-            return x, y, True
     return x, y, False
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _snap(edges, z, v, slack):
-    lo = edges[z]
-    hi = edges[z + 1]
-    top = hi if z == edges.size - 2 else np.nextafter(hi, -np.inf)
-    inside = v >= lo - slack and v <= top + slack
-    if inside:
-        v = min(max(v, lo), top)
-    return v, inside
+@_inline
+def _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack):
+    """Raw (x, y) with (x, y) + T(x, y) = (u, v); returns (x, y, found).
+
+    Each zone within ``reach`` of (u, v) is tried, the zones owning the lines first; the
+    first solution inside its own zone is returned. In a gap (no preimage: the table jumps
+    away from the line on both sides) the mean of the one-sided solutions is returned.
+    """
+    xe, ye, up = g[0], g[4], g[8]
+    zx_lo, zx_hi = _zone(xe, u - reach, up[0]), _zone(xe, u + reach, up[0])
+    zy_lo, zy_hi = _zone(ye, v - reach, up[1]), _zone(ye, v + reach, up[1])
+    zx_a, zx_b = (zx_hi, zx_lo) if up[0] else (zx_lo, zx_hi)
+    zy_a, zy_b = (zy_hi, zy_lo) if up[1] else (zy_lo, zy_hi)
+    sx, sy, cnt = 0.0, 0.0, 0
+    for combo in range(4):
+        zx = zx_a if combo < 2 else zx_b
+        zy = zy_a if combo % 2 == 0 else zy_b
+        if combo == 1 and zy_a == zy_b:
+            continue
+        if combo == 2 and zx_a == zx_b:
+            continue
+        if combo == 3 and (zx_a == zx_b or zy_a == zy_b):
+            continue
+        xs, ys, conv = _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter)
+        if not conv:
+            continue
+        xs, inx = _snap(xe, zx, xs, zone_slack, up[0])
+        ys, iny = _snap(ye, zy, ys, zone_slack, up[1])
+        if inx and iny:
+            return xs, ys, True
+        sx += xs
+        sy += ys
+        cnt += 1
+    if cnt == 0:
+        return np.nan, np.nan, False
+    return sx / cnt, sy / cnt, True
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _to_corrected(q, X, Y):
-    # q: inverse affines (to_meta^-1 then chip2_to_chip1^-1), 12 values.
-    x1 = q[0] * X + q[1] * Y + q[4]
-    y1 = q[2] * X + q[3] * Y + q[5]
-    return q[6] * x1 + q[7] * y1 + q[10], q[8] * x1 + q[9] * y1 + q[11]
+# -- polynomial inverse ----------------------------------------------------------------
 
-
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _fast_poly_inverse(p, xc, yc):
     """Branch-free polynomial inverse: FAST_SEED_STEPS fixed-point steps, one Newton step.
 
     Returns the solution and the squared last step; the solution is exact to ``tol`` when
     ``NEWTON_CURVATURE * step**2 < tol`` (else the caller takes the iterative path).
-    Written without branches so that the compiler vectorises it across points.
     """
-    x, y = xc, yc
+    u, v = xc, yc
     for _ in range(FAST_SEED_STEPS):
-        u = (x + p[2]) * p[4]
-        v = (y + p[3]) * p[5]
-        x, y = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
-    fx, fy, j11, j12, j21, j22 = _poly_residual(p, x, y, xc, yc)
+        s = (u + p[2]) * p[4]
+        t = (v + p[3]) * p[5]
+        u, v = xc - _poly(p, 6, s, t), yc - _poly(p, 16, s, t)
+    fx, fy, j11, j12, j21, j22 = _poly_residual(p, u, v, xc, yc)
     inv = 1.0 / (j11 * j22 - j12 * j21)
     sx = (j22 * fx - j12 * fy) * inv
     sy = (j11 * fy - j21 * fx) * inv
-    return x - sx, y - sy, sx * sx + sy * sy
+    return u - sx, v - sy, sx * sx + sy * sy
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _slow_poly_inverse(p, g, tx, ty, xc, yc, tol, max_iter):
-    # Seed: four fixed-point steps x <- xc - P(x), then iterate Newton to convergence.
-    x0, y0 = xc, yc
+@_inline
+def _slow_poly_inverse(p, xc, yc, tol, max_iter):
+    # Four fixed-point steps, then Newton to convergence.
+    u, v = xc, yc
     for _ in range(4):
-        u = (x0 + p[2]) * p[4]
-        v = (y0 + p[3]) * p[5]
-        x0, y0 = xc - _poly(p, 6, u, v), yc - _poly(p, 16, u, v)
-    return _newton(p, g, tx, ty, False, 0, 0, xc, yc, x0, y0, tol, max_iter)
+        s = (u + p[2]) * p[4]
+        t = (v + p[3]) * p[5]
+        u, v = xc - _poly(p, 6, s, t), yc - _poly(p, 16, s, t)
+    for _ in range(max_iter):
+        fx, fy, j11, j12, j21, j22 = _poly_residual(p, u, v, xc, yc)
+        det = j11 * j22 - j12 * j21
+        sx = (j22 * fx - j12 * fy) / det
+        sy = (j11 * fy - j21 * fx) / det
+        u -= sx
+        v -= sy
+        if not (math.isfinite(sx) and math.isfinite(sy)):
+            return u, v, False
+        if abs(sx) < tol and abs(sy) < tol or NEWTON_CURVATURE * (sx * sx + sy * sy) < tol:
+            return u, v, True
+    return u, v, False
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _finish_point(p, g, tx, ty, has_table, reach, xc, yc, x0, y0, tol, max_iter, zone_slack,
-                  edge_slack):
-    """From the polynomial-only preimage (x0, y0): the table phase, the chip check, and the
-    shift back to astropy pixels. Returns ``(x, y, on_chip)``."""
-    xedges, yedges = g[0], g[4]
-    if has_table is not None:
-        zx_lo, zx_hi = _zone(xedges, x0 - reach), _zone(xedges, x0 + reach)
-        zy_lo, zy_hi = _zone(yedges, y0 - reach), _zone(yedges, y0 + reach)
-        found = False
-        sx, sy, cnt = 0.0, 0.0, 0
-        rx, ry = np.nan, np.nan
-        for combo in range(4):
-            zx = zx_hi if combo < 2 else zx_lo
-            zy = zy_hi if combo % 2 == 0 else zy_lo
-            if combo == 1 and zy_lo == zy_hi:
-                continue
-            if combo == 2 and zx_lo == zx_hi:
-                continue
-            if combo == 3 and (zx_lo == zx_hi or zy_lo == zy_hi):
-                continue
-            xs, ys, conv = _newton(p, g, tx, ty, True, zx, zy, xc, yc, x0, y0, tol, max_iter)
-            if not conv:
-                continue
-            xs, inx = _snap(xedges, zx, xs, zone_slack)
-            ys, iny = _snap(yedges, zy, ys, zone_slack)
-            if inx and iny and not found:
-                rx, ry = xs, ys
-                found = True
-            sx += xs
-            sy += ys
-            cnt += 1
-        if not found:
-            if cnt == 0:
-                return np.nan, np.nan, False
-            rx, ry = sx / cnt, sy / cnt
-        x0, y0 = rx, ry
-    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
-    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
-    on = (x0 >= x_lo - edge_slack and x0 <= x_hi + edge_slack
-          and y0 >= y_lo - edge_slack and y0 <= y_hi + edge_slack)
-    x0 = min(max(x0, x_lo), x_hi)
-    y0 = min(max(y0, y_lo), y_hi)
-    return x0 - p[0], y0 - p[1], on
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _inverse_chunk(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
-                   max_iter, zone_slack, edge_slack):
-    """Invert one chunk of meta (X, Y) (paper) into out_x, out_y (astropy pixels).
-
-    First a branch-free pass over the chunk (vectorised), then per point either its result
-    or, where the fast pass did not converge (or the input is not finite), the iterative
-    path. Returns the number of points with no preimage on the chip (they get ``fill``).
-    """
-    m = X.size
-    xc = np.empty(m)
-    yc = np.empty(m)
-    x0 = np.empty(m)
-    y0 = np.empty(m)
-    s2 = np.empty(m)
-    for k in range(m):
-        a, b = _to_corrected(q, X[k], Y[k])
-        xc[k] = a
-        yc[k] = b
-        x0[k], y0[k], s2[k] = _fast_poly_inverse(p, a, b)
-    bad = 0
-    for k in range(m):
-        if not (NEWTON_CURVATURE * s2[k] < tol):
-            ok = math.isfinite(xc[k]) and math.isfinite(yc[k])
-            if ok:
-                x0[k], y0[k], ok = _slow_poly_inverse(p, g, tx, ty, xc[k], yc[k], tol,
-                                                      max_iter)
-            if not ok:
-                out_x[k] = fill
-                out_y[k] = fill
-                bad += 1
-                continue
-        x, y, on = _finish_point(p, g, tx, ty, has_table, reach, xc[k], yc[k], x0[k], y0[k],
-                                 tol, max_iter, zone_slack, edge_slack)
-        if on:
-            out_x[k] = x
-            out_y[k] = y
-        else:
-            out_x[k] = fill
-            out_y[k] = fill
-            bad += 1
-    return bad
-
-
-def _distortion_inverse(q, p, g, tx, ty, has_table, reach, X, Y, out_x, out_y, fill, tol,
-                        max_iter, zone_slack, edge_slack):
-    """Meta (paper) -> detector (astropy pixels), in chunks of CHUNK points. Returns the
-    count of points with no preimage on the chip (they get ``fill``)."""
-    n = X.size
-    nchunks = (n + CHUNK - 1) // CHUNK
-    bad = np.zeros(nchunks, dtype=np.int64)
-    for c in prange(nchunks):
-        lo = c * CHUNK
-        hi = min(lo + CHUNK, n)
-        bad[c] = _inverse_chunk(q, p, g, tx, ty, has_table, reach, X[lo:hi], Y[lo:hi],
-                                out_x[lo:hi], out_y[lo:hi], fill, tol, max_iter, zone_slack,
-                                edge_slack)
-    return bad.sum()
-
-
-distortion_forward, distortion_forward_serial = _compile(_distortion_forward)
-distortion_inverse, distortion_inverse_serial = _compile(_distortion_inverse)
-
-
-# -- tangent plane <-> sky ---------------------------------------------------------------
+# -- sky ---------------------------------------------------------------------------------
 #
-# Sky parameter vector ``s`` (see ``sky_params``): the two arcsec -> deg scales (x, y),
-# then the celestial longitude and latitude of the tangent point and the native longitude
-# of the celestial pole, all three in radians, then sin and cos of that latitude. Gnomonic
-# (TAN) projection with the native <-> celestial rotation of Calabretta & Greisen (2002);
-# with the usual native pole longitude of 180 deg this is the classic gnomonic
-# (de)projection in standard coordinates (xi, eta), which needs fewer transcendentals.
+# Sky parameter vector ``s``: the two arcsec -> deg scales (x, y), the celestial longitude
+# and latitude of the tangent point and the native longitude of the celestial pole (rad),
+# then sin and cos of that latitude. Gnomonic (TAN) projection with the native <->
+# celestial rotation of Calabretta & Greisen (2002); with the usual native pole longitude
+# of 180 deg this is the classic gnomonic (de)projection in standard coordinates.
 
 _D2R = math.pi / 180.0
+_R0 = 180.0 / math.pi
 
 
 def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
@@ -379,12 +353,10 @@ def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
     lat_r = math.radians(lat)
     return np.array([scale_x, scale_y, math.radians(lon), lat_r, math.radians(lon_pole),
                      math.sin(lat_r), math.cos(lat_r)])
-_R0 = 180.0 / math.pi
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _wrap360(a):
-    # a in (-360, 720): bring it into [0, 360) without fmod.
     if a < 0.0:
         a += 360.0
     elif a >= 360.0:
@@ -392,7 +364,7 @@ def _wrap360(a):
     return a
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _tan_to_sky(s, xi, eta):
     x = xi * s[0] * _D2R
     y = eta * s[1] * _D2R
@@ -401,8 +373,6 @@ def _tan_to_sky(s, xi, eta):
     if pp == math.pi:
         den = cd - y * sd
         alpha = _wrap360(math.degrees(ap + math.atan2(x, den)))
-        # atan of the quotient (the denominator is a positive norm of O(1) values, so
-        # plain sqrt is safe): cheaper than atan2 + hypot, equally accurate here.
         delta = math.degrees(math.atan((sd + y * cd) / math.sqrt(x * x + den * den)))
         return alpha, delta
     phi = math.atan2(x, -y)
@@ -417,7 +387,7 @@ def _tan_to_sky(s, xi, eta):
     return alpha, math.degrees(math.atan2(w, math.hypot(u, v)))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@_inline
 def _sky_to_tan(s, alpha, delta):
     ap, pp = s[2], s[4]
     a = math.radians(alpha) - ap
@@ -441,63 +411,188 @@ def _sky_to_tan(s, alpha, delta):
     return x * _R0 / s[0], y * _R0 / s[1]
 
 
+# -- the two kernels -------------------------------------------------------------------
 
+def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, fill):
+    """Detector (astropy pixels) -> meta (paper) or, with FORWARD_SKY, -> (ra, dec) deg.
 
-# -- whole pipeline: image pixels <-> sky -------------------------------------------------
-#
-# ``t``: meta -> tangent: the two meta shifts (-X0, -Y0), the two plate scales (arcsec per
-# pixel), then the conformal matrix and translation (m00 m01 m10 m11 t0 t1): 10 values.
-# ``box``: the image's bounding box (x_lo, x_hi, y_lo, y_hi), astropy pixels; points
-# outside it get ``fill`` in both outputs when ``use_box``.
-
-
-def _pixel_to_world(p, g, tx, ty, has_table, t, s, box, use_box, x, y, out_a, out_d, fill):
-    xedges, yedges = g[0], g[4]
-    x_lo, x_hi = xedges[0], xedges[xedges.size - 1]
-    y_lo, y_hi = yedges[0], yedges[yedges.size - 1]
-    for i in prange(x.size):
+    Points off the chip, non-finite, or (with USE_BOX) outside ``box`` get ``fill`` in
+    both outputs; returns their count. FORWARD_JACOBIAN also writes d(X, Y)/d(x, y) into
+    ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
+    ``(dxt, dyt)`` instead of the meta position.
+    """
+    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
+    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    use_box = (mode & USE_BOX) != 0
+    sky = (mode & FORWARD_SKY) != 0
+    want_jac = (mode & FORWARD_JACOBIAN) != 0
+    delta = (mode & FORWARD_DELTA) != 0
+    bad = 0
+    for i in range(x.size):
         xi_, yi_ = x[i], y[i]
-        inside = xi_ >= box[0] and xi_ <= box[1] and yi_ >= box[2] and yi_ <= box[3]
-        xp, yp = xi_ + p[0], yi_ + p[1]
-        on_chip = xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi
-        if (use_box and not inside) or not on_chip:
-            out_a[i] = fill
-            out_d[i] = fill
-            continue
-        X, Y = _forward_point(p, g, tx, ty, has_table, xi_, yi_)
-        u = (X + t[0]) * t[2]
-        v = (Y + t[1]) * t[3]
-        xi = t[4] * u + t[5] * v + t[8]
-        eta = t[6] * u + t[7] * v + t[9]
-        out_a[i], out_d[i] = _tan_to_sky(s, xi, eta)
-
-
-def _world_to_pixel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, alpha, delta,
-                    out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
-    # tinv: inverse of the conformal affine (m00 m01 m10 m11 t0 t1), then the meta shifts
-    # and plate scales as in ``t``. Per chunk: sky -> meta, then the chunked inverse.
-    n = alpha.size
-    nchunks = (n + CHUNK - 1) // CHUNK
-    for c in prange(nchunks):
-        lo = c * CHUNK
-        hi = min(lo + CHUNK, n)
-        X = np.empty(hi - lo)
-        Y = np.empty(hi - lo)
-        for k in range(hi - lo):
-            xi, eta = _sky_to_tan(s, alpha[lo + k], delta[lo + k])
-            u = tinv[0] * xi + tinv[1] * eta + tinv[4]
-            v = tinv[2] * xi + tinv[3] * eta + tinv[5]
-            X[k] = u / tinv[8] - tinv[6]
-            Y[k] = v / tinv[9] - tinv[7]
-        _inverse_chunk(q, p, g, tx, ty, has_table, reach, X, Y, out_x[lo:hi],
-                       out_y[lo:hi], fill, tol, max_iter, zone_slack, edge_slack)
+        xp = xi_ + p[0]
+        yp = yi_ + p[1]
+        ok = xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi
         if use_box:
-            for k in range(lo, hi):
-                x, y = out_x[k], out_y[k]
-                if not (x >= box[0] and x <= box[1] and y >= box[2] and y <= box[3]):
-                    out_x[k] = fill
-                    out_y[k] = fill
+            ok = ok and xi_ >= box[0] and xi_ <= box[1] and yi_ >= box[2] and yi_ <= box[3]
+        if not ok:
+            out_a[i] = fill
+            out_b[i] = fill
+            if want_jac:
+                for r in range(4):
+                    jac[r, i] = fill
+            bad += 1
+            continue
+        dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if use_table:
+            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(g, tx, ty, xp, yp)
+        if delta:
+            out_a[i] = dxt
+            out_b[i] = dyt
+            continue
+        u = xp + dxt
+        v = yp + dyt
+        xc, yc = _poly_step(p, u, v)
+        x1 = p[26] * xc + p[27] * yc + p[30]
+        y1 = p[28] * xc + p[29] * yc + p[31]
+        X = p[32] * x1 + p[33] * y1 + p[36]
+        Y = p[34] * x1 + p[35] * y1 + p[37]
+        if want_jac:
+            # J = A2 A1 (I + dP) (I + dT)
+            _, _, c11, c12, c21, c22 = _poly_residual(p, u, v, 0.0, 0.0)
+            d11 = c11 * (1.0 + lxx) + c12 * lyx
+            d12 = c11 * lxy + c12 * (1.0 + lyy)
+            d21 = c21 * (1.0 + lxx) + c22 * lyx
+            d22 = c21 * lxy + c22 * (1.0 + lyy)
+            e11 = p[26] * d11 + p[27] * d21
+            e12 = p[26] * d12 + p[27] * d22
+            e21 = p[28] * d11 + p[29] * d21
+            e22 = p[28] * d12 + p[29] * d22
+            jac[0, i] = p[32] * e11 + p[33] * e21
+            jac[1, i] = p[32] * e12 + p[33] * e22
+            jac[2, i] = p[34] * e11 + p[35] * e21
+            jac[3, i] = p[34] * e12 + p[35] * e22
+        if sky:
+            uu = (X + t[0]) * t[2]
+            vv = (Y + t[1]) * t[3]
+            xi = t[4] * uu + t[5] * vv + t[8]
+            eta = t[6] * uu + t[7] * vv + t[9]
+            out_a[i], out_b[i] = _tan_to_sky(s, xi, eta)
+        else:
+            out_a[i] = X
+            out_b[i] = Y
+    return bad
 
 
-pixel_to_world, pixel_to_world_serial = _compile(_pixel_to_world)
-world_to_pixel, world_to_pixel_serial = _compile(_world_to_pixel)
+def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, out_x,
+             out_y, fill, tol, max_iter, zone_slack, edge_slack):
+    """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
+
+    Points with no preimage on the chip (non-finite, off the detector, not converged) or,
+    with USE_BOX, outside ``box`` get ``fill``; returns their count. Per chunk of CHUNK
+    points: a branch-free pass of the polynomial inverse (vectorised by the compiler),
+    then per point the iterative path where that did not converge, the table inverse and
+    the chip check.
+    """
+    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
+    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    use_box = (mode & USE_BOX) != 0
+    sky = (mode & INVERSE_SKY) != 0
+    n = a_in.size
+    xc = np.empty(CHUNK)
+    yc = np.empty(CHUNK)
+    u0 = np.empty(CHUNK)
+    v0 = np.empty(CHUNK)
+    s2 = np.empty(CHUNK)
+    bad = 0
+    for lo in range(0, n, CHUNK):
+        m = min(CHUNK, n - lo)
+        for k in range(m):
+            A, B = a_in[lo + k], b_in[lo + k]
+            if sky:
+                xi, eta = _sky_to_tan(s, A, B)
+                uu = tinv[0] * xi + tinv[1] * eta + tinv[4]
+                vv = tinv[2] * xi + tinv[3] * eta + tinv[5]
+                A = uu / tinv[8] - tinv[6]
+                B = vv / tinv[9] - tinv[7]
+            x1 = q[0] * A + q[1] * B + q[4]
+            y1 = q[2] * A + q[3] * B + q[5]
+            a = q[6] * x1 + q[7] * y1 + q[10]
+            b = q[8] * x1 + q[9] * y1 + q[11]
+            xc[k] = a
+            yc[k] = b
+            u0[k], v0[k], s2[k] = _fast_poly_inverse(p, a, b)
+        for k in range(m):
+            i = lo + k
+            ok = True
+            xo, yo = 0.0, 0.0
+            u, v = u0[k], v0[k]
+            if not (NEWTON_CURVATURE * s2[k] < tol):
+                ok = math.isfinite(xc[k]) and math.isfinite(yc[k])
+                if ok:
+                    u, v, ok = _slow_poly_inverse(p, xc[k], yc[k], tol, max_iter)
+            if ok and use_table:
+                u, v, ok = _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack)
+            if ok:
+                ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
+                      and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
+            if ok:
+                xo = min(max(u, x_lo), x_hi) - p[0]
+                yo = min(max(v, y_lo), y_hi) - p[1]
+                if use_box:
+                    ok = xo >= box[0] and xo <= box[1] and yo >= box[2] and yo <= box[3]
+            if ok:
+                out_x[i] = xo
+                out_y[i] = yo
+            else:
+                out_x[i] = fill
+                out_y[i] = fill
+                bad += 1
+    return bad
+
+
+forward = _jit(_forward)
+inverse = _jit(_inverse)
+
+#: Inputs of at least this many points are split over the thread pool.
+THREAD_MIN: int = 4096
+
+_WORKERS = max(1, min(8, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else (os.cpu_count() or 1)))
+_POOL: ThreadPoolExecutor | None = None
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=_WORKERS, thread_name_prefix="wfc3gwcs")
+    return _POOL
+
+
+def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
+        jac: np.ndarray | None = None) -> int:
+    """Run ``kernel(*head, *inputs, *outputs[, jac], *tail)`` over contiguous chunks.
+
+    ``inputs`` and ``outputs`` are 1-D arrays of one length; ``jac`` (forward only) is
+    ``(4, n)`` or a ``(4, 0)`` placeholder. Small inputs run in the calling thread;
+    larger ones in ``_WORKERS`` chunks on a thread pool (the kernels release the GIL).
+    Each point is computed by the same compiled code either way, so results are
+    bit-identical. Returns the kernel's count of bad points, summed.
+    """
+    n = inputs[0].size
+
+    def call(lo, hi):
+        ins = tuple(a[lo:hi] for a in inputs)
+        outs = tuple(a[lo:hi] for a in outputs)
+        if jac is None:
+            return kernel(*head, *ins, *outs, *tail)
+        j = jac[:, lo:hi] if jac.shape[1] else jac
+        return kernel(*head, *ins, *outs, j, *tail)
+
+    parts = min(_WORKERS, n // (THREAD_MIN // 2))
+    if parts < 2 or n < THREAD_MIN:
+        return int(call(0, n))
+    bounds = np.linspace(0, n, parts + 1).astype(int)
+    futures = [_pool().submit(call, int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:],
+                                                                     strict=True)]
+    return int(sum(f.result() for f in futures))

@@ -1,28 +1,31 @@
-"""The lithographic look-up table of Bellini et al. (2011), Sect. 3.
+"""The lithographic look-up table of Bellini et al. (2011), Sect. 3, as the released routine
+evaluates it.
 
 The table corrects the fine-scale residuals of the polynomial. Its grid is cut at the
 CCD's lithographic discontinuities and never interpolated across one:
 
 * x zones: two edge strips and six 675-px segments between the lines
-  ``x = 2048.5 +/- 675 k`` (k = 0..3). Each segment has six 112.5-px cells; each strip is a
-  single column of cells. The left strip is 23.5 px wide (0 .. 23.5); with the same lines the
-  right strip is 22.5 px wide (4073.5 .. 4096): this package uses the lines as stated, so
-  the right strip is 22.5 px (the paper calls both 23.5 px).
+  ``x = 23.5 + 675 k`` (k = 0..6). Each segment has six 112.5-px cells; each strip is a
+  single column of cells: the left strip is 23.5 px wide (0 .. 23.5), the right strip
+  22.5 px (4073.5 .. 4096; the paper calls both 23.5 px). A point exactly on an x line
+  belongs to the segment on its right.
 * y zones: split at ``y = 911`` (chip 1) or ``y = 1140`` (chip 2); the 911-px zone has 8
-  cells of 113.875 px and the 1140-px zone 10 cells of 114 px.
+  cells of 113.875 px and the 1140-px zone 10 cells of 114 px. A point exactly on the y
+  line belongs to the zone **below** it (released routine).
 
-One grid point per cell, at the cell centre, moved to the cell edge along an axis where the
-cell touches a detector edge or a discontinuity. Within a zone the value is bilinear
-between the four surrounding grid points of that zone; in a single-cell zone (the edge
-strips) it is linear along the other axis only. All positions are in the paper's
-convention (centre of pixel (1, 1) at (0.5, 0.5)); a point on a line belongs to the zone
-above/right of it.
+One node per cell, at the cell centre, moved to the cell edge along an axis where the cell
+touches a detector edge or a discontinuity; an edge strip's single node is at the detector
+edge (x = 0 or x = 4096), so the strip is linear in y only. Within a zone the value is
+bilinear between the four surrounding nodes of that zone. All positions are in the paper's
+convention (centre of pixel (1, 1) at (0.5, 0.5)). The numbers are evaluated by the
+compiled kernels of :mod:`wfc3gwcs.fast.kernels`, the one implementation every path uses.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 from astropy.modeling import Model
@@ -30,6 +33,8 @@ from astropy.stats import sigma_clipped_stats
 
 __all__ = [
     "TABLE_SHAPE",
+    "X_LINES",
+    "Y_LINE",
     "LithographicGrid",
     "LithographicTable",
     "TableFit",
@@ -40,17 +45,23 @@ __all__ = [
 TABLE_SHAPE: tuple[int, int] = (18, 38)
 
 #: x positions (paper convention) of the vertical lithographic lines, Sect. 3.
-X_LINES: tuple[float, ...] = tuple(2048.5 + 675.0 * k for k in range(-3, 4))
+X_LINES: tuple[float, ...] = tuple(23.5 + 675.0 * k for k in range(7))
 
 #: y position (paper convention) of the horizontal line for chip 1 and chip 2, Sect. 3.
 Y_LINE: dict[int, float] = {1: 911.0, 2: 1140.0}
 
+LineZone = Literal["upper", "lower"]
+LINE_ZONES: tuple[str, ...] = ("upper", "lower")
+
 
 def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
     nodes = []
-    for a, b, n in zip(edges[:-1], edges[1:], cells, strict=True):
+    last = len(cells) - 1
+    for k, (a, b, n) in enumerate(zip(edges[:-1], edges[1:], cells, strict=True)):
         if n == 1:
-            nodes.append([0.5 * (a + b)])
+            # A single-cell zone: its node at the detector edge it touches (the released
+            # tables' edge columns), else at its centre.
+            nodes.append([a if k == 0 else b if k == last else 0.5 * (a + b)])
             continue
         width = (b - a) / n
         inner = a + width * (np.arange(1, n - 1) + 0.5)
@@ -60,20 +71,26 @@ def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class LithographicGrid:
-    """Geometry of a look-up table: zone edges and cells per zone along each axis.
+    """Geometry of a look-up table: zone edges, cells per zone, and which zone owns a line.
 
     Parameters
     ----------
     x_edges, y_edges : array_like
         Strictly increasing zone edges (paper convention), detector edges included.
     x_cells, y_cells : array_like of int
-        Number of cells (and grid points) in each zone, one entry per zone.
+        Number of cells (and nodes) in each zone, one entry per zone.
+    x_line_zone, y_line_zone : {"upper", "lower"}
+        Zone that a point exactly on a line belongs to: the one above/right of it
+        (``"upper"``) or below/left (``"lower"``). The released routine: x lines
+        ``"upper"``, the y line ``"lower"``.
     """
 
     x_edges: np.ndarray
     x_cells: np.ndarray
     y_edges: np.ndarray
     y_cells: np.ndarray
+    x_line_zone: LineZone = "upper"
+    y_line_zone: LineZone = "lower"
 
     def __post_init__(self) -> None:
         for axis in ("x", "y"):
@@ -89,6 +106,9 @@ class LithographicGrid:
                     f"{axis}_cells must hold one positive integer per zone"
                     f" ({edges.size - 1} zones), got {cells.tolist()}"
                 )
+            side = getattr(self, f"{axis}_line_zone")
+            if side not in LINE_ZONES:
+                raise ValueError(f"{axis}_line_zone must be one of {LINE_ZONES}, got {side!r}")
             edges.flags.writeable = False
             cells = cells.astype(int)
             cells.flags.writeable = False
@@ -116,13 +136,20 @@ class LithographicGrid:
 
     @cached_property
     def x_nodes(self) -> np.ndarray:
-        """x positions of the grid points, one per table column (paper convention)."""
+        """x positions of the nodes, one per table column (paper convention)."""
         return _zone_nodes(self.x_edges, self.x_cells)
 
     @cached_property
     def y_nodes(self) -> np.ndarray:
-        """y positions of the grid points, one per table row (paper convention)."""
+        """y positions of the nodes, one per table row (paper convention)."""
         return _zone_nodes(self.y_edges, self.y_cells)
+
+    @cached_property
+    def kernel_arrays(self) -> tuple:
+        """The grid as the kernels take it (:func:`wfc3gwcs.fast.kernels.grid_arrays`)."""
+        from ..fast.kernels import grid_arrays
+
+        return grid_arrays(self)
 
     @property
     def domain(self) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -130,9 +157,11 @@ class LithographicGrid:
         return ((self.x_edges[0], self.x_edges[-1]), (self.y_edges[0], self.y_edges[-1]))
 
     def zone(self, axis: str, v: np.ndarray) -> np.ndarray:
-        """Zone index of each ``v`` along ``axis`` ('x' or 'y'); lines belong to the upper zone."""
+        """Zone index of each ``v`` (paper convention) along ``axis`` ('x' or 'y'), with
+        this grid's rule for points on a line."""
         edges = self.x_edges if axis == "x" else self.y_edges
-        return np.searchsorted(edges[1:-1], v, side="right")
+        upper = (self.x_line_zone if axis == "x" else self.y_line_zone) == "upper"
+        return np.searchsorted(edges[1:-1], v, side="right" if upper else "left")
 
     def cell(self, axis: str, v: np.ndarray) -> np.ndarray:
         """Table column ('x') or row ('y') of the cell that contains each ``v``."""
@@ -144,42 +173,15 @@ class LithographicGrid:
         local = np.floor((v - edges[z]) / width[z]).astype(int)
         return start[z] + np.clip(local, 0, cells[z] - 1)
 
-    def _interval(self, axis: str, v: np.ndarray, z: np.ndarray):
-        """Node indices (i0, i1) and weight t of ``v`` inside zone ``z`` (extrapolating)."""
-        nodes = self.x_nodes if axis == "x" else self.y_nodes
-        cells = self.x_cells if axis == "x" else self.y_cells
-        start = np.concatenate([[0], np.cumsum(cells)[:-1]])
-        s, n = start[z], cells[z]
-        i0 = np.clip(np.searchsorted(nodes, v, side="right") - 1, s, s + np.maximum(n - 2, 0))
-        i1 = np.where(n > 1, i0 + 1, i0)
-        span = nodes[i1] - nodes[i0]
-        inv_span = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
-        t = (v - nodes[i0]) * inv_span
-        return i0, i1, t, inv_span
+    def interpolate(self, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Table values ``(dxt, dyt)`` at ``(x, y)`` (paper convention, inside the grid's
+        domain), each point bilinear inside its own zone.
 
-    def interpolate(self, table_x, table_y, x, y, zx=None, zy=None, jacobian=False):
-        """Interpolate both tables at (x, y), inside zones ``zx, zy`` (default: their own).
-
-        With given zones the bilinear form of that zone is extended linearly beyond it
-        (used by the inverse); otherwise each point uses the zone it lies in. Returns
-        ``(vx, vy)`` or, with ``jacobian=True``, ``(vx, vy, dvx_dx, dvx_dy, dvy_dx, dvy_dy)``.
+        Evaluated by the compiled forward kernel; points outside the domain give NaN.
         """
-        zx = self.zone("x", x) if zx is None else zx
-        zy = self.zone("y", y) if zy is None else zy
-        i0, i1, tx, kx = self._interval("x", x, zx)
-        j0, j1, ty, ky = self._interval("y", y, zy)
-        out = []
-        derivs = []
-        for table in (table_x, table_y):
-            t00, t01 = table[j0, i0], table[j0, i1]
-            t10, t11 = table[j1, i0], table[j1, i1]
-            bottom = t00 + tx * (t01 - t00)
-            top = t10 + tx * (t11 - t10)
-            out.append(bottom + ty * (top - bottom))
-            if jacobian:
-                derivs.append(((1 - ty) * (t01 - t00) + ty * (t11 - t10)) * kx)
-                derivs.append((top - bottom) * ky)
-        return (*out, *derivs)
+        from ..fast.pieces import table_values
+
+        return table_values(self, table_x, table_y, x, y)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, LithographicGrid):
@@ -187,7 +189,7 @@ class LithographicGrid:
         return all(
             np.array_equal(getattr(self, n), getattr(other, n))
             for n in ("x_edges", "x_cells", "y_edges", "y_cells")
-        )
+        ) and (self.x_line_zone, self.y_line_zone) == (other.x_line_zone, other.y_line_zone)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -197,12 +199,13 @@ class LithographicTable(Model):
 
     Inputs are raw positions ``(x, y)`` in the paper's convention (centre of pixel (1, 1)
     at (0.5, 0.5)); outputs are the corrections ``(dx, dy)`` in pixels, to be *added* to the
-    position. Compose as ``Identity(2) + polynomial + table``.
+    position: the released routine's first step is ``Identity(2) + table``, and the
+    polynomial is evaluated at the corrected position.
 
     Parameters
     ----------
     table_x, table_y : array_like, optional
-        Corrections at the grid points, shape ``grid.shape`` (``(18, 38)`` for the bundled
+        Corrections at the nodes, shape ``grid.shape`` (``(18, 38)`` for the bundled
         grids). Default: zeros.
     chip : int, optional
         1 or 2, selects :meth:`LithographicGrid.for_chip` when ``grid`` is not given.
@@ -235,7 +238,7 @@ class LithographicTable(Model):
         shape = self.grid.shape
         if table is None:
             table = np.zeros(shape)
-        table = np.array(table, dtype=float)
+        table = np.array(table, dtype=float, order="C")
         if table.shape != shape:
             raise ValueError(f"{name} must have shape {shape} for this grid, got {table.shape}")
         if not np.all(np.isfinite(table)):
@@ -248,6 +251,11 @@ class LithographicTable(Model):
         """True if both tables are zero everywhere."""
         return not (self.table_x.any() or self.table_y.any())
 
+    @property
+    def reach(self) -> float:
+        """Largest correction of the table, pixels: how far it can move a point."""
+        return float(max(np.abs(self.table_x).max(), np.abs(self.table_y).max()))
+
     def outside(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Mask of points that are non-finite or outside the grid's domain."""
         (x0, x1), (y0, y1) = self.grid.domain
@@ -257,20 +265,16 @@ class LithographicTable(Model):
     def evaluate(self, x, y):
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         bad = self.outside(x, y)
-        if bad.any():
-            if self.bounds_error:
-                i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
-                (x0, x1), (y0, y1) = self.grid.domain
-                raise ValueError(
-                    f"{int(bad.sum())} point(s) outside the look-up table's domain, first"
-                    f" (x, y) = ({float(x[i])!r}, {float(y[i])!r}) (paper convention); valid:"
-                    f" {x0} <= x <= {x1}, {y0} <= y <= {y1}, finite."
-                    " Pass bounds_error=False to get fill_value there instead."
-                )
-            xs, ys = np.where(bad, self.grid.x_edges[0], x), np.where(bad, self.grid.y_edges[0], y)
-        else:
-            xs, ys = x, y
-        vx, vy = self.grid.interpolate(self.table_x, self.table_y, xs, ys)
+        if bad.any() and self.bounds_error:
+            i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
+            (x0, x1), (y0, y1) = self.grid.domain
+            raise ValueError(
+                f"{int(bad.sum())} point(s) outside the look-up table's domain, first"
+                f" (x, y) = ({float(x[i])!r}, {float(y[i])!r}) (paper convention); valid:"
+                f" {x0} <= x <= {x1}, {y0} <= y <= {y1}, finite."
+                " Pass bounds_error=False to get fill_value there instead."
+            )
+        vx, vy = self.grid.interpolate(self.table_x, self.table_y, x, y)
         if bad.any():
             vx = np.where(bad, self.fill_value, vx)
             vy = np.where(bad, self.fill_value, vy)

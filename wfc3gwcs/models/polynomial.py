@@ -1,19 +1,40 @@
-"""The normalised 3rd-order polynomial of Bellini et al. (2011), Sect. 2 and Table A."""
+"""The normalised 3rd-order polynomial of Bellini et al. (2011), Sect. 2 and Table A.
+
+As in the authors' released routine the polynomial is evaluated at the *table-corrected*
+position ``(u, v) = (x + dxt, y + dyt)`` with ``u~ = (u - 2048)/2048`` and
+``v~ = (v - 1025)/1025`` (paper convention), so each coefficient is its term's largest
+contribution over the chip.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
-from astropy.modeling import Model
+import numpy as np
+from astropy.modeling import CompoundModel, Model
 from astropy.modeling.models import Mapping, Polynomial2D, Scale, Shift
 
 from ..conventions import POLY_CENTRE, POLY_NORM
 
-__all__ = ["TERM_PARAMETERS", "normalised_polynomial", "polynomial_coefficients"]
+__all__ = [
+    "BASIS_POWERS",
+    "TERM_PARAMETERS",
+    "PolynomialParts",
+    "normalised_polynomial",
+    "poly_basis",
+    "polynomial_coefficients",
+    "polynomial_parts",
+]
 
 #: ``Polynomial2D`` parameter carrying each normalised term w = 1..9 of Table A.
 TERM_PARAMETERS: tuple[str, ...] = (
     "c1_0", "c0_1", "c2_0", "c1_1", "c0_2", "c3_0", "c2_1", "c1_2", "c0_3",
+)
+
+#: Powers (i, j) of u~^i v~^j: index 0 is the constant, 1..9 the Table A terms w = 1..9.
+BASIS_POWERS: tuple[tuple[int, int], ...] = (
+    (0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3),
 )
 
 
@@ -27,22 +48,23 @@ def _polynomial(coeffs: Sequence[float], name: str) -> Polynomial2D:
 
 
 def normalised_polynomial(a: Sequence[float], b: Sequence[float]) -> Model:
-    """Return the polynomial correction ``(x, y) -> (sum a_w P_w, sum b_w P_w)``.
+    """Return the polynomial correction ``(u, v) -> (sum a_w P_w, sum b_w P_w)``.
 
     Parameters
     ----------
     a, b : sequence of 9 float
-        Table A coefficients a_w (for x) and b_w (for y), pixels, terms x~, y~, x~^2, x~y~,
-        y~^2, x~^3, x~^2y~, x~y~^2, y~^3.
+        Table A coefficients a_w (for x) and b_w (for y), pixels, terms u~, v~, u~^2, u~v~,
+        v~^2, u~^3, u~^2v~, u~v~^2, v~^3.
 
     Returns
     -------
     astropy.modeling.Model
-        2 inputs, raw ``(x, y)`` in the paper's convention (centre of pixel (1, 1) at
-        (0.5, 0.5)), normalised as x~ = (x - 2048)/2048, y~ = (y - 1024)/1024; 2 outputs, the
-        corrections in pixels, to be *added* to (x, y). The last two members are
-        ``Polynomial2D(degree=3)`` models named ``poly_x`` and ``poly_y`` that carry the
-        normalised coefficients directly (``c1_0 = a_1``, ``c0_1 = a_2``, ...).
+        2 inputs, the table-corrected position ``(u, v)`` in the paper's convention
+        (centre of pixel (1, 1) at (0.5, 0.5)), normalised as u~ = (u - 2048)/2048,
+        v~ = (v - 1025)/1025; 2 outputs, the corrections in pixels, to be *added* to
+        ``(u, v)``. The last two members are ``Polynomial2D(degree=3)`` models named
+        ``poly_x`` and ``poly_y`` that carry the normalised coefficients directly
+        (``c1_0 = a_1``, ``c0_1 = a_2``, ...).
     """
     (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
     normalise = ((Shift(-cx, name="centre_x") | Scale(1.0 / nx, name="norm_x"))
@@ -54,6 +76,76 @@ def normalised_polynomial(a: Sequence[float], b: Sequence[float]) -> Model:
     return model
 
 
+@dataclass(frozen=True)
+class PolynomialParts:
+    """The leaf models of a :func:`normalised_polynomial`, found by structure."""
+
+    centre_x: Shift
+    norm_x: Scale
+    centre_y: Shift
+    norm_y: Scale
+    poly_x: Polynomial2D
+    poly_y: Polynomial2D
+
+    @property
+    def leaves(self) -> tuple[Model, ...]:
+        """The leaves in the order of the kernels' parameter vector."""
+        return (self.centre_x, self.centre_y, self.norm_x, self.norm_y, self.poly_x,
+                self.poly_y)
+
+
+def _pair(model, op: str, left: type, right: type):
+    if (isinstance(model, CompoundModel) and model.op == op
+            and isinstance(model.left, left) and isinstance(model.right, right)):
+        return model.left, model.right
+    return None
+
+
+def polynomial_parts(model) -> PolynomialParts | None:
+    """Return the parts of ``model`` if it has the structure of :func:`normalised_polynomial`
+    (``(Shift | Scale) & (Shift | Scale) | Mapping((0, 1, 0, 1)) | Polynomial2D(3) &
+    Polynomial2D(3)``, any names), else None."""
+    if not (isinstance(model, CompoundModel) and model.op == "|"):
+        return None
+    head = _pair(model.left, "|", CompoundModel, Mapping)
+    pair = _pair(model.right, "&", Polynomial2D, Polynomial2D)
+    if head is None or pair is None or head[1].mapping != (0, 1, 0, 1):
+        return None
+    if any(p.degree != 3 for p in pair):
+        return None
+    axes = _pair(head[0], "&", CompoundModel, CompoundModel)
+    if axes is None:
+        return None
+    xs, ys = (_pair(a, "|", Shift, Scale) for a in axes)
+    if xs is None or ys is None:
+        return None
+    return PolynomialParts(xs[0], xs[1], ys[0], ys[1], pair[0], pair[1])
+
+
 def polynomial_coefficients(poly: Polynomial2D) -> tuple[float, ...]:
     """Return the 9 normalised coefficients (Table A order) carried by ``poly``."""
     return tuple(float(getattr(poly, p).value) for p in TERM_PARAMETERS)
+
+
+def poly_basis(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Return the 10 basis functions at table-corrected ``(u, v)`` (paper convention),
+    shape ``(n, 10)``: the design matrix of linear fits of the coefficients.
+
+    Column 0 is the constant, columns 1..9 the Table A terms w = 1..9 of
+    u~ = (u - 2048)/2048, v~ = (v - 1025)/1025.
+    """
+    (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
+    s = (np.ravel(u) - cx) / nx
+    t = (np.ravel(v) - cy) / ny
+    out = np.empty((s.size, len(BASIS_POWERS)))
+    out[:, 0] = 1.0
+    out[:, 1] = s
+    out[:, 2] = t
+    np.multiply(s, s, out=out[:, 3])
+    np.multiply(s, t, out=out[:, 4])
+    np.multiply(t, t, out=out[:, 5])
+    np.multiply(out[:, 3], s, out=out[:, 6])
+    np.multiply(out[:, 3], t, out=out[:, 7])
+    np.multiply(out[:, 5], s, out=out[:, 8])
+    np.multiply(out[:, 5], t, out=out[:, 9])
+    return out

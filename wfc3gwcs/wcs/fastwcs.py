@@ -15,24 +15,20 @@ from __future__ import annotations
 
 import numpy as np
 from astropy.modeling import CompoundModel
+from astropy.modeling.models import AffineTransformation2D, Pix2Sky_TAN, Scale, Shift
+from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
 from ..fast import kernels
-from ..fast.fused import (
-    PARALLEL_MIN,
-    FusedChain,
-    ParameterValues,
-    _parameter_objects,
-    flat_pair,
-    is_dask,
-    lazy_pair,
-)
-from ..models.inverse import EDGE_SLACK, ZONE_SLACK
+from ..fast.fused import FusedChain, ParameterValues, _parameter_objects, is_dask, lazy_pair
+from ..fast.layout import stages
+from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
 from .frames import FRAME_NAMES
 
 __all__ = ["FastWCS"]
 
 _NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
+_NO_JAC = np.empty((4, 0))
 
 
 def _plain(args) -> bool:
@@ -44,51 +40,74 @@ def _plain(args) -> bool:
     return True
 
 
+def _pair_of(model, cls):
+    if (isinstance(model, CompoundModel) and model.op == "&" and isinstance(model.left, cls)
+            and isinstance(model.right, cls)):
+        return [model.left, model.right]
+    raise KeyError(f"expected {cls.__name__} & {cls.__name__}")
+
+
 class _Plan:
-    """Where the kernel parameters live in one WCS's step transforms."""
+    """Where the kernel parameters live in one WCS's step transforms (found by structure:
+    the pipeline of :func:`~wfc3gwcs.build_wcs`, any names)."""
 
     def __init__(self, steps):
         t1, t2, t3 = steps
         if isinstance(t1, FusedChain):
             dist, self.ltv = t1, None
         elif (isinstance(t1, CompoundModel) and t1.op == "|"
-              and isinstance(t1.right, FusedChain) and t1.right.kind == "distortion"):
+              and isinstance(t1.right, FusedChain)):
             dist = t1.right
-            self.ltv = ParameterValues(_parameter_objects(t1, ["ltv1", "ltv2"]))
+            self.ltv = ParameterValues(_parameter_objects(_pair_of(t1.left, Shift)))
         else:
             raise KeyError("detector -> meta is not a fused distortion chain")
-        if dist.kind != "distortion" or not isinstance(dist._user_inverse, FusedChain):
-            raise KeyError("detector -> meta has no fused inverse")
+        if dist.kind != "distortion":
+            raise KeyError("detector -> meta is not a forward distortion chain")
         self.dist = dist
+        meta = stages(t2)
+        if len(meta) != 3 or not isinstance(meta[2], AffineTransformation2D):
+            raise KeyError("meta -> tangent is not Shift & Shift | Scale & Scale | affine")
         self.meta = ParameterValues(_parameter_objects(
-            t2, ["minus_X0", "minus_Y0", "plate_scale_x", "plate_scale_y", "conformal"]))
-        if type(t3["tan"]).__name__ != "Pix2Sky_Gnomonic":
-            raise KeyError("tangent -> world is not a TAN projection")
-        self.sky = ParameterValues(_parameter_objects(
-            t3, ["arcsec_to_deg_x", "arcsec_to_deg_y", "sky_rotation"]))
+            _pair_of(meta[0], Shift) + _pair_of(meta[1], Scale) + [meta[2]]))
+        sky = stages(t3)
+        if (len(sky) != 3 or not isinstance(sky[1], Pix2Sky_TAN)
+                or not isinstance(sky[2], RotateNative2Celestial)):
+            raise KeyError("tangent -> world is not Scale & Scale | TAN | rotation")
+        self.sky = ParameterValues(_parameter_objects(_pair_of(sky[0], Scale) + [sky[2]]))
         self._sky_cache = None
+        self._p_cache = None
+        self._t_cache = None
 
     def _ltv(self) -> tuple[float, float]:
         return (0.0, 0.0) if self.ltv is None else tuple(self.ltv())
 
+    def _with_ltv(self, p):
+        if self.ltv is None:
+            return p
+        ltv = self.ltv()
+        cached = self._p_cache
+        if cached is None or cached[0] is not p or cached[1] is not ltv:
+            q = p.copy()
+            q[0] += ltv[0]
+            q[1] += ltv[1]
+            cached = (p, ltv, q)
+            self._p_cache = cached
+        return cached[2]
+
     def forward(self):
-        p = self.dist._forward_params()
-        lx, ly = self._ltv()
-        p[0] += lx
-        p[1] += ly
-        return p, self.meta(), self._sky()
+        return self._with_ltv(self.dist.forward_params()), self.meta(), self._sky()
 
     def inverse(self):
-        q, p, inv = self.dist._user_inverse._inverse_params()
-        lx, ly = self._ltv()
-        p[0] += lx
-        p[1] += ly
+        q, p, reach, tol, max_iter = self.dist.inverse_params()
         t = self.meta()
-        m = t[4:8].reshape(2, 2)
-        minv = np.linalg.inv(m)
-        tr = -minv @ np.array(t[8:10])
-        tinv = np.concatenate([minv.ravel(), tr, t[:4]])
-        return q, p, inv, tinv, self._sky()
+        cached = self._t_cache
+        if cached is None or cached[0] is not t:
+            m = t[4:8].reshape(2, 2)
+            minv = np.linalg.inv(m)
+            tr = -minv @ np.array(t[8:10])
+            cached = (t, np.concatenate([minv.ravel(), tr, t[:4]]))
+            self._t_cache = cached
+        return q, self._with_ltv(p), reach, tol, max_iter, cached[1], self._sky()
 
     def _sky(self) -> np.ndarray:
         v = self.sky()
@@ -153,13 +172,12 @@ class FastWCS(WCS):
                                     fill_value=fill_value, **kwargs)
         x, y, shape = _flat(args)
         p, t, s = plan.forward()
-        g, tx, ty, has_table = plan.dist._kernel_args()
+        g, tx, ty, use_table = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
+        mode = kernels.FORWARD_SKY | (kernels.USE_BOX if use_box else 0)
         out_a, out_d = np.empty_like(x), np.empty_like(y)
-        kernel = kernels.pixel_to_world if x.size >= PARALLEL_MIN else \
-            kernels.pixel_to_world_serial
-        kernel(p, g, tx, ty, has_table, t, s, box, use_box, x, y, out_a, out_d,
-               float(fill_value))
+        kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
+                    (out_a, out_d), (float(fill_value),), jac=_NO_JAC)
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
@@ -171,15 +189,14 @@ class FastWCS(WCS):
             return super().invert(*args, with_bounding_box=with_bounding_box,
                                   fill_value=fill_value, **kwargs)
         a, d, shape = _flat(args)
-        q, p, inv, tinv, s = plan.inverse()
-        g, tx, ty, has_table = plan.dist._kernel_args()
-        reach = 1.5 * max(np.abs(tx).max(), np.abs(ty).max()) + 1e-9 if has_table else 0.0
+        q, p, reach, tol, max_iter, tinv, s = plan.inverse()
+        g, tx, ty, use_table = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
+        mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        kernel = kernels.world_to_pixel if a.size >= PARALLEL_MIN else \
-            kernels.world_to_pixel_serial
-        kernel(q, p, g, tx, ty, has_table, reach, tinv, s, box, use_box, a, d, out_x, out_y,
-               float(fill_value), inv.tolerance, inv.max_iterations, ZONE_SLACK, EDGE_SLACK)
+        kernels.run(kernels.inverse, (q, p, g, tx, ty, use_table, reach, tinv, s, box, mode),
+                    (a, d), (out_x, out_y),
+                    (float(fill_value), tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return _shaped(out_x, out_y, shape)
 
 

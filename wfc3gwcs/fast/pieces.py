@@ -1,0 +1,179 @@
+"""Single pieces of the solution evaluated through the two kernels of
+:mod:`wfc3gwcs.fast.kernels` (the one implementation of the numerics).
+
+Each function builds the kernels' parameter vectors for one piece -- the look-up table, the
+table's inverse, the polynomial's inverse, the Jacobian of the whole chain -- with the
+other pieces set to the identity, and runs the kernel. Positions in the paper's convention
+(centre of pixel (1, 1) at (0.5, 0.5)) unless stated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..conventions import POLY_CENTRE, POLY_NORM
+from . import kernels
+
+__all__ = [
+    "EDGE_SLACK",
+    "chain_jacobian",
+    "flat_pair",
+    "IDENTITY_AFFINE",
+    "ZONE_SLACK",
+    "forward_params",
+    "invert_polynomial",
+    "invert_table",
+    "inverse_affines",
+    "polynomial_params",
+    "readonly",
+    "table_values",
+]
+
+#: Solutions this far (pixels) outside the zone they were solved in count as inside it
+#: (and are snapped into it). Larger than the ~1e-8 px rounding of a sky round trip, so a
+#: pixel on a line or chip edge sent to the sky and back still finds its own zone.
+ZONE_SLACK: float = 1e-7
+
+#: Preimages this far (pixels) outside the chip's edge are taken as on the edge.
+EDGE_SLACK: float = 1e-7
+
+#: An affine map (m00 m01 m10 m11 t0 t1) that does nothing.
+IDENTITY_AFFINE: tuple[float, ...] = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+
+_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
+_NO_T = np.zeros(10)
+_NO_S = np.zeros(7)
+_NO_JAC = np.empty((4, 0))
+
+def readonly(a) -> np.ndarray:
+    """``a`` as a C-contiguous float64 array flagged read-only (a view if it already is
+    one): the kernels always take tables read-only, so numba compiles one variant."""
+    a = np.ascontiguousarray(a, dtype=float).view()
+    a.flags.writeable = False
+    return a
+
+
+_EMPTY_TABLE = readonly(np.zeros((1, 1)))
+#: A grid without zones and without edges: the chip check of the kernels always passes.
+_UNBOUNDED = (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
+              np.zeros(1), np.array([-np.inf, np.inf]), np.zeros(1, np.int64),
+              np.ones(1, np.int64), np.zeros(1), np.ones(2, np.int64))
+
+
+def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY_AFFINE,
+                   affine2=IDENTITY_AFFINE) -> np.ndarray:
+    """Return a forward parameter vector ``p`` (layout in :mod:`wfc3gwcs.fast.kernels`).
+
+    ``poly_x``/``poly_y`` are ``Polynomial2D(3)`` parameter vectors (astropy order, 10
+    values; default zero); the normalisation is the solution's (2048, 1025).
+    """
+    (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
+    zero = np.zeros(10)
+    return np.concatenate([
+        [shifts[0], shifts[1], -cx, -cy, 1.0 / nx, 1.0 / ny],
+        zero if poly_x is None else poly_x, zero if poly_y is None else poly_y,
+        affine1, affine2]).astype(float)
+
+
+def inverse_affines(p: np.ndarray) -> np.ndarray:
+    """Return ``q``: the inverse of ``p``'s second affine, then of its first (12 values)."""
+    out = []
+    for o in (32, 26):
+        m = np.array([[p[o], p[o + 1]], [p[o + 2], p[o + 3]]])
+        minv = np.linalg.inv(m)
+        t = -minv @ np.array([p[o + 4], p[o + 5]])
+        out += [minv[0, 0], minv[0, 1], minv[1, 0], minv[1, 1], t[0], t[1]]
+    return np.array(out)
+
+
+def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """Broadcast two inputs and return them as 1-D contiguous float64 arrays and the shape.
+
+    Avoids handing numba the read-only-warning views of ``np.broadcast_arrays`` (their
+    flags send numba's dispatcher down a slow path, ~1 ms a call).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
+        a, b = np.array(a, order="C"), np.array(b, order="C")
+    shape = a.shape
+    a, b = np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1)
+    if not a.flags.writeable:
+        a = a.copy()
+    if not b.flags.writeable:
+        b = b.copy()
+    return a, b, shape
+
+
+def _flat(a, b):
+    a, b, shape = flat_pair(a, b)
+    return (a, b), shape
+
+
+_ZERO_P = forward_params()
+
+
+def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """Look-up-table values ``(dxt, dyt)`` (pixels) at raw ``(x, y)``, each point in its own
+    zone; NaN outside the grid's domain or non-finite."""
+    (x, y), shape = _flat(x, y)
+    out_x, out_y = np.empty_like(x), np.empty_like(y)
+    tx, ty = readonly(table_x), readonly(table_y)
+    kernels.run(kernels.forward,
+                (_ZERO_P, grid.kernel_arrays, tx, ty, True, _NO_T, _NO_S, _NO_BOX,
+                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,), jac=_NO_JAC)
+    return out_x.reshape(shape), out_y.reshape(shape)
+
+
+def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
+    """Raw ``(x, y)`` with ``(x, y) + T(x, y) = (u, v)`` and a mask of points solved on the
+    grid's domain (NaN elsewhere). Rule at lines: see :class:`~wfc3gwcs.models.TableInverse`."""
+    (u, v), shape = _flat(u, v)
+    out_x, out_y = np.empty_like(u), np.empty_like(v)
+    reach = 1.5 * table.reach + 1e-9
+    kernels.run(kernels.inverse,
+                (inverse_affines(_ZERO_P), _ZERO_P, table.grid.kernel_arrays,
+                 readonly(table.table_x), readonly(table.table_y), not table.is_zero, reach, _NO_T, _NO_S, _NO_BOX, 0),
+                (u, v), (out_x, out_y),
+                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+    ok = np.isfinite(out_x)
+    return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
+
+
+def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
+    """``(u, v)`` with ``(u, v) + P(u, v) = (xc, yc)`` for the polynomial ``parts``
+    (:class:`~wfc3gwcs.models.polynomial.PolynomialParts`, read live), and a mask of
+    converged points (NaN elsewhere)."""
+    (xc, yc), shape = _flat(xc, yc)
+    p = polynomial_params(parts)
+    out_x, out_y = np.empty_like(xc), np.empty_like(yc)
+    kernels.run(kernels.inverse,
+                (inverse_affines(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
+                 _NO_T, _NO_S, _NO_BOX, 0),
+                (xc, yc), (out_x, out_y),
+                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+    ok = np.isfinite(out_x)
+    return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
+
+
+def polynomial_params(parts) -> np.ndarray:
+    """Forward vector ``p`` of the polynomial step alone, read off ``parts`` now."""
+    p = forward_params(poly_x=parts.poly_x.parameters, poly_y=parts.poly_y.parameters)
+    p[2], p[3] = parts.centre_x.offset.value, parts.centre_y.offset.value
+    p[4], p[5] = parts.norm_x.factor.value, parts.norm_y.factor.value
+    return p
+
+
+def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
+    """``(dX/dx, dX/dy, dY/dx, dY/dy)`` of the chain with forward vector ``p`` at ``(x, y)``
+    (the chain's input convention), and the count of points off the grid (NaN there)."""
+    (x, y), shape = _flat(x, y)
+    out_x, out_y = np.empty_like(x), np.empty_like(y)
+    jac = np.empty((4, x.size))
+    bad = kernels.run(kernels.forward,
+                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table, _NO_T, _NO_S,
+                       _NO_BOX, kernels.FORWARD_JACOBIAN), (x, y), (out_x, out_y),
+                      (np.nan,), jac=jac)
+    return tuple(j.reshape(shape) for j in jac), bad
