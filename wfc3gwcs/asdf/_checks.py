@@ -51,3 +51,15 @@ def require_keys(node: dict, keys: tuple[str, ...], where: str) -> None:
     for key in keys:
         if key not in node:
             raise ValueError(f"{where}: missing required {key!r}")
+
+
+def refuse_legacy(tag: str, what: str) -> None:
+    """Raise ``ValueError`` for a tag of wfc3gwcs 0.1 (the paper-as-printed form)."""
+    raise ValueError(
+        f"{what}: tag {tag.rsplit('/', 1)[-1]} was written by wfc3gwcs 0.1 in the"
+        " paper-as-printed form (polynomial at the raw position with y~ = (y - 1024)/1024,"
+        " table added in parallel, X = 2048 + SCALE (xc1 - 2048) + DX); its numbers do not"
+        " mean the same with the released routine's formulas this version uses, so the file"
+        " is not loaded. Re-create it with this version (e.g. wfc3gwcs.save of"
+        " wfc3gwcs.bundled_solution(..., source='paper') for the printed numbers)."
+    )

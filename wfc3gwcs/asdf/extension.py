@@ -34,8 +34,8 @@ SCHEMA_URI_PREFIX: str = f"{_BASE}/schemas/"
 #: Prefix of manifest URIs.
 MANIFEST_URI_PREFIX: str = f"{_BASE}/manifests/"
 #: The current manifest and extension.
-MANIFEST_URI: str = f"{MANIFEST_URI_PREFIX}wfc3gwcs-1.0.0"
-EXTENSION_URI: str = f"{_BASE}/extensions/wfc3gwcs-1.0.0"
+MANIFEST_URI: str = f"{MANIFEST_URI_PREFIX}wfc3gwcs-1.1.0"
+EXTENSION_URI: str = f"{_BASE}/extensions/wfc3gwcs-1.1.0"
 
 
 def schemas_root() -> Path:
@@ -65,10 +65,15 @@ def get_resource_mappings() -> list[DirectoryResourceMapping]:
 def get_extensions() -> list[ManifestExtension]:
     """Return the wfc3gwcs extensions (``asdf.extensions`` entry point)."""
     from .fused import FastWCSConverter, FusedChainConverter
-    from .inverse import CorrectionInverseConverter
+    from .inverse import (
+        LegacyCorrectionInverseConverter,
+        PolynomialInverseConverter,
+        TableInverseConverter,
+    )
     from .lithographic import LithographicTableConverter
     from .solution import SolutionConverter
 
-    converters = [LithographicTableConverter(), CorrectionInverseConverter(),
+    converters = [LithographicTableConverter(), TableInverseConverter(),
+                  PolynomialInverseConverter(), LegacyCorrectionInverseConverter(),
                   SolutionConverter(), FusedChainConverter(), FastWCSConverter()]
     return [ManifestExtension.from_uri(MANIFEST_URI, converters=converters)]

@@ -208,19 +208,19 @@ def load(path: str | os.PathLike[str]) -> Any:
             f"{path}: expected exactly one of the keys {list(KEYS)} in the ASDF tree, found"
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
-    return _refuse(tree[keys[0]])
+    return _restore(tree[keys[0]])
 
 
-def _refuse(obj: Any) -> Any:
+def _restore(obj: Any) -> Any:
     """Give chains of ``solution_model`` back their fused evaluation (see ``fused.py``)."""
     from gwcs import WCS
 
-    from .fused import refuse_tree, refuse_wcs
+    from .fused import restore_fast_path_tree, restore_fast_path_wcs
 
     if isinstance(obj, WCS):
-        return refuse_wcs(obj)
+        return restore_fast_path_wcs(obj)
     if isinstance(obj, dict):  # e.g. ``attach`` files: {"SCI,1": WCS, "SCI,2": WCS}
-        return {key: _refuse(value) for key, value in obj.items()}
+        return {key: _restore(value) for key, value in obj.items()}
     if isinstance(obj, list):
-        return [_refuse(value) for value in obj]
-    return refuse_tree(obj)
+        return [_restore(value) for value in obj]
+    return restore_fast_path_tree(obj)

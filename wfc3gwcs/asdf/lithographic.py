@@ -1,4 +1,5 @@
-"""Converter of :class:`~wfc3gwcs.models.LithographicTable` (tag ``lithographic_table-1.0.0``)."""
+"""Converter of :class:`~wfc3gwcs.models.LithographicTable` (tag ``lithographic_table-1.1.0``;
+wfc3gwcs 0.1's ``1.0.0`` is refused)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from typing import Any
 import numpy as np
 from asdf_astropy.converters.transform.core import TransformConverterBase
 
-from ._checks import check_finite_array, check_increasing, require_keys
+from ._checks import check_finite_array, check_increasing, refuse_legacy, require_keys
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["LithographicTableConverter", "grid_from_node", "grid_to_node"]
@@ -24,6 +25,8 @@ def grid_to_node(grid) -> dict[str, Any]:
         "x_cells": [int(v) for v in grid.x_cells],
         "y_edges": [float(v) for v in grid.y_edges],
         "y_cells": [int(v) for v in grid.y_cells],
+        "x_line_zone": grid.x_line_zone,
+        "y_line_zone": grid.y_line_zone,
     }
 
 
@@ -45,6 +48,11 @@ def grid_from_node(node: dict[str, Any], where: str = "lithographic_table"):
                 f" zones from {edges.size} edges), got {cells.size}: {cells.tolist()}"
             )
         kwargs[f"{axis}_edges"], kwargs[f"{axis}_cells"] = edges, cells.astype(int)
+        side = node.get(f"{axis}_line_zone", "upper" if axis == "x" else "lower")
+        if side not in ("upper", "lower"):
+            raise ValueError(f"{where}: grid.{axis}_line_zone must be 'upper' or 'lower',"
+                             f" got {side!r}")
+        kwargs[f"{axis}_line_zone"] = side
     return LithographicGrid(**kwargs)
 
 
@@ -55,8 +63,13 @@ class LithographicTableConverter(TransformConverterBase):
     ``TransformConverterBase`` (the transform-1.x base properties).
     """
 
-    tags = (f"{TAG_URI_PREFIX}lithographic_table-1.*",)
+    tags = (f"{TAG_URI_PREFIX}lithographic_table-1.1.0",
+            f"{TAG_URI_PREFIX}lithographic_table-1.0.0")
     types = ("wfc3gwcs.models.lithographic.LithographicTable",)
+
+    def select_tag(self, obj, tags, ctx) -> str:
+        # the current version; the legacy 1.0.0 tag is read-only (refused)
+        return next(t for t in tags if not t.endswith("-1.0.0"))
 
     def to_yaml_tree_transform(self, model, tag: str, ctx) -> dict[str, Any]:
         name = f"lithographic_table {model.name!r}"
@@ -73,6 +86,8 @@ class LithographicTableConverter(TransformConverterBase):
         from ..models.lithographic import LithographicTable
 
         where = f"lithographic_table {node.get('name')!r}"
+        if tag.endswith("-1.0.0"):
+            refuse_legacy(tag, where)
         require_keys(node, ("grid", "table_x", "table_y"), where)
         grid = grid_from_node(node["grid"], where)
         shape = grid.shape

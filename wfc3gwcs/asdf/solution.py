@@ -1,8 +1,10 @@
-"""Converter of :class:`~wfc3gwcs.solution.Solution` (tag ``solution-1.0.0``).
+"""Converter of :class:`~wfc3gwcs.solution.Solution` (tag ``solution-1.1.0``; wfc3gwcs 0.1's
+``1.0.0``, the paper-as-printed form, is refused).
 
-A solution document holds the numbers (filter, chip, Table A, Table 3), the complete model
-chain they define (standard transform tags except the look-up table and the inverse) and
-provenance. The look-up tables are stored once, in the chain's ``lithographic_table``.
+A solution document holds the numbers (filter, chip, polynomial, linear terms), the
+complete model chain they define with the released routine's formulas (standard transform
+tags except the look-up table and the two step inverses) and provenance. The look-up
+tables are stored once, in the chain's ``lithographic_table``.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Any
 import numpy as np
 from asdf.extension import Converter
 
-from ._checks import check_finite_array, require_keys
+from ._checks import check_finite_array, refuse_legacy, require_keys
 from .extension import TAG_URI_PREFIX
 from .fused import plain
 
@@ -24,6 +26,7 @@ __all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points"]
 BIBCODE: str = "2011PASP..123..622B"
 
 _LOOKUP_SOURCE = {
+    "released": "the authors' released routine (0.001 px)",
     "zero": "none: zero placeholder (the paper does not publish the table values)",
     "fitted": "fitted from residuals (3-sigma-clipped median per cell, Sect. 3)",
     "imported": "imported from an external source",
@@ -56,8 +59,12 @@ def sample_points() -> tuple[np.ndarray, np.ndarray]:
 class SolutionConverter(Converter):
     """Serialise a :class:`~wfc3gwcs.solution.Solution` as a solution document."""
 
-    tags = (f"{TAG_URI_PREFIX}solution-1.*",)
+    tags = (f"{TAG_URI_PREFIX}solution-1.1.0", f"{TAG_URI_PREFIX}solution-1.0.0")
     types = ("wfc3gwcs.solution.Solution",)
+
+    def select_tag(self, obj, tags, ctx) -> str:
+        # the current version; the legacy 1.0.0 tag is read-only (refused)
+        return next(t for t in tags if not t.endswith("-1.0.0"))
 
     def to_yaml_tree(self, obj, tag: str, ctx) -> dict[str, Any]:
         from .. import __version__
@@ -71,9 +78,12 @@ class SolutionConverter(Converter):
             "model": solution_model(obj),
             "provenance": {
                 "bibcode": BIBCODE,
-                "source_tables": {"polynomial": "Table A", "linear": "Table 3",
-                                  "lookup": _LOOKUP_SOURCE[obj.table_origin]},
+                "source_tables": {
+                    "polynomial": str(obj.provenance.get("polynomial", "Table A")),
+                    "linear": str(obj.provenance.get("linear", "Table 3")),
+                    "lookup": _LOOKUP_SOURCE[obj.table_origin]},
                 "table_origin": obj.table_origin,
+                "form": "released-routine",
                 "software": {"name": "wfc3gwcs", "version": __version__},
                 "created": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
                 "details": dict(obj.provenance),
@@ -86,6 +96,8 @@ class SolutionConverter(Converter):
         from ..distortion import solution_model
         from ..solution import LinearTerms, Solution
 
+        if tag.endswith("-1.0.0"):
+            refuse_legacy(tag, "solution")
         require_keys(node, ("filter", "chip", "polynomial", "linear", "model", "provenance"),
                      "solution")
         model = node["model"]

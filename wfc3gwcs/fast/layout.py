@@ -126,5 +126,8 @@ def rebuild(model: CompoundModel, left: Model, right: Model, cls=CompoundModel, 
     if model._user_inverse is not None:
         new.inverse = model._user_inverse
     if model._user_bounding_box is not None:
-        new.bounding_box = model.bounding_box
+        try:
+            new.bounding_box = model.bounding_box
+        except NotImplementedError:  # explicitly disabled
+            new.bounding_box = None
     return new
