@@ -1,10 +1,11 @@
-"""distortion_model: the whole chain against values worked by hand from the paper."""
+"""distortion_model: the whole chain against an independent transcription of the released
+routine and values worked by hand."""
 
 import numpy as np
 import pytest
 from astropy.modeling import CompoundModel
 from astropy.modeling.models import AffineTransformation2D, Polynomial2D, Shift
-from paper_reference import paper_reference
+from released_reference import DATA, line_points, released_meta
 
 import wfc3gwcs
 from wfc3gwcs.distortion import chip_to_meta_model, correction_model
@@ -21,40 +22,69 @@ def test_chip2_centre_lands_where_sect_5_1_says():
     assert (x, y) == pytest.approx((2045.98, 3097.41), abs=1e-9)
 
 
-def test_full_chain_at_chip2_centre():
-    # Raw (2048, 1024) paper = (2047.5, 1023.5) astropy; the polynomial vanishes there.
-    X, Y = wfc3gwcs.distortion_model("F606W", 2)(2047.5, 1023.5)
-    s = 0.999997
-    assert X == pytest.approx(2048 + s * (2045.98 - 2048), abs=1e-9)
-    assert Y == pytest.approx(1024 + s * (3097.41 - 1024) + 200, abs=1e-9)
+def test_meta_frame_of_the_sect_5_1_point_by_hand():
+    # The released routine: X = 2048 + (xc1 + DX - 2048)/SCALE, Y = 2048 + (yc1 + DY -
+    # 2048)/SCALE + 200 (DX, DY first, then the division about (2048, 2048)).
+    for name in ("F606W", "F555W", "F850LP"):
+        lin = bundled_solution(name, 2).linear
+        X, Y = chip_to_meta_model(bundled_solution(name, 2))(2048.0, 1024.0)
+        xc1, yc1 = 2048.0 + lin.dx, 1024.0 + lin.dy
+        assert X == pytest.approx(2048 + (xc1 + lin.DX - 2048) / lin.scale, abs=1e-9)
+        assert Y == pytest.approx(2048 + (yc1 + lin.DY - 2048) / lin.scale + 200, abs=1e-9)
 
 
-def test_chip1_corner_by_hand():
-    # Paper (4096, 2048): x~ = y~ = 1, every term contributes its coefficient (Table A).
-    sol = bundled_solution("F814W", 1)
-    xc, yc = 4096 + sum(sol.a), 2048 + sum(sol.b)
-    lin = sol.linear
-    X, Y = wfc3gwcs.distortion_model("F814W", 1)(4095.5, 2047.5)
-    assert X == pytest.approx(2048 + lin.scale * (xc - 2048) + lin.DX, abs=1e-9)
-    assert Y == pytest.approx(1024 + lin.scale * (yc - 1024) + lin.DY + 200, abs=1e-9)
+def test_bundled_numbers_are_the_released_routines():
+    sol = bundled_solution("F555W", 1)
+    assert sol.table_origin == "released"
+    assert sol.linear.DY == -0.685  # the routine's; Table 3 prints -0.535
+    assert bundled_solution("F555W", 1, source="paper").linear.DY == -0.535
+    assert sol.b == tuple(DATA["poly"]["F555W"]["1"]["b"])
+    np.testing.assert_array_equal(sol.table_x, DATA["tables"]["F555W"]["1"]["dx"])
+    np.testing.assert_array_equal(sol.table_y, DATA["tables"]["F555W"]["1"]["dy"])
+    paper = bundled_solution("F555W", 1, source="paper")
+    assert paper.table_origin == "zero" and not paper.table_x.any()
+    with pytest.raises(ValueError, match="source must be one of"):
+        bundled_solution("F555W", 1, source="fortran")
 
 
-def test_matches_paper_formulas_every_filter_and_chip(filter_chip, rng):
-    x, y = rng.uniform(-0.5, 4095.5, 2000), rng.uniform(-0.5, 2050.5, 2000)
-    X, Y = wfc3gwcs.distortion_model(*filter_chip)(x, y)
-    Xr, Yr = paper_reference(bundled_solution(*filter_chip), x + 0.5, y + 0.5)
+def _probe_points(chip, rng):
+    y, x = np.mgrid[0:2052:16, 0:4097:16].astype(float)
+    lx, ly = line_points(chip)
+    xs = np.concatenate([np.clip(x.ravel(), 0, 4096), rng.uniform(0, 4096, 3000), lx])
+    ys = np.concatenate([np.clip(y.ravel(), 0, 2051), rng.uniform(0, 2051, 3000), ly])
+    return xs, ys  # paper convention
+
+
+def test_matches_the_released_routine_every_filter_and_chip(filter_chip, rng):
+    # A 16-px grid, random points, and points on and within 0.01 px of every line.
+    x, y = _probe_points(filter_chip[1], rng)
+    X, Y = wfc3gwcs.distortion_model(*filter_chip)(x - 0.5, y - 0.5)
+    Xr, Yr = released_meta(*filter_chip, x, y)
     np.testing.assert_allclose(X, Xr, rtol=0, atol=1e-9)
     np.testing.assert_allclose(Y, Yr, rtol=0, atol=1e-9)
 
 
-def test_matches_paper_formulas_with_tables(rng):
+def test_matches_the_released_routine_with_other_tables(rng):
     for chip in (1, 2):
         sol = example_solution_with_tables("F438W", chip)
-        x, y = rng.uniform(-0.5, 4095.5, 5000), rng.uniform(-0.5, 2050.5, 5000)
-        X, Y = wfc3gwcs.distortion_model("F438W", chip, solution=sol)(x, y)
-        Xr, Yr = paper_reference(sol, x + 0.5, y + 0.5)
+        x, y = _probe_points(chip, rng)
+        X, Y = wfc3gwcs.distortion_model("F438W", chip, solution=sol)(x - 0.5, y - 0.5)
+        Xr, Yr = released_meta("F438W", chip, x, y, tables=(sol.table_x, sol.table_y))
         np.testing.assert_allclose(X, Xr, rtol=0, atol=1e-9)
         np.testing.assert_allclose(Y, Yr, rtol=0, atol=1e-9)
+
+
+def test_paper_numbers_use_the_same_formulas(rng):
+    sol = bundled_solution("F775W", 2, source="paper")
+    x, y = _probe_points(2, rng)
+    X, Y = wfc3gwcs.distortion_model("F775W", 2, solution=sol)(x - 0.5, y - 0.5)
+    lin = sol.linear
+    meta = {"dx": lin.dx, "dy": lin.dy, "A": lin.A, "B": lin.B, "C": lin.C, "D": lin.D,
+            "SCALE": lin.scale, "DX": lin.DX, "DY": lin.DY}
+    Xr, Yr = released_meta("F775W", 2, x, y, poly={"a": sol.a, "b": sol.b}, meta=meta,
+                           tables=(sol.table_x, sol.table_y))
+    np.testing.assert_allclose(X, Xr, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(Y, Yr, rtol=0, atol=1e-9)
 
 
 def test_each_coefficient_is_its_terms_largest_contribution(filter_chip):
@@ -70,10 +100,10 @@ def test_each_coefficient_is_its_terms_largest_contribution(filter_chip):
                 continue
             dx, dy = normalised_polynomial(single, [0.0] * 9)(x, y)
             peak = np.abs(dx).max()
-            # |x~| <= 1 and |y~| <= 1027/1024 over the chip: the peak is the coefficient,
-            # up to the 0.3% the chip extends past y~ = 1.
+            # |x~| <= 1 and |y~| <= 1026/1025 over the chip (centre and scale 1025): the
+            # peak is the coefficient, up to the 0.1% the chip extends past y~ = 1.
             assert abs(coeffs[w]) <= peak * (1 + 1e-12)
-            assert peak <= abs(coeffs[w]) * (1027 / 1024) ** 3 * (1 + 1e-12)
+            assert peak <= abs(coeffs[w]) * (1026 / 1025) ** 3 * (1 + 1e-12)
             assert dy.max() == 0
 
 
@@ -83,17 +113,28 @@ def test_polynomial2d_carries_normalised_coefficients():
     px, py = poly["poly_x"], poly["poly_y"]
     assert isinstance(px, Polynomial2D) and px.degree == 3
     assert polynomial_coefficients(px) == sol.a and polynomial_coefficients(py) == sol.b
-    assert (py.c1_0.value, py.c0_1.value, py.c2_0.value) == (129.384, 1.868, 0.622)
+    assert (py.c1_0.value, py.c0_1.value, py.c2_0.value) == sol.b[:3]
     assert py.c0_0.value == 0 and px.c0_0.fixed
 
 
 def test_correction_is_added():
-    # '+' sign (checked against the official solution, issue 2): at paper (4096, 1024),
-    # x~ = 1, y~ = 0, y is corrected by + b1 + b3 + b6 = 129.384 + 0.622 + 0.026.
-    corr = correction_model(bundled_solution("F606W", 1))
-    xc, yc = corr(4096.0, 1024.0)
-    assert yc == pytest.approx(1024 + 129.384 + 0.622 + 0.026, abs=1e-12)
+    # '+' sign (checked against the official solution, issue 2): at paper (4096, 1025)
+    # with zero tables, x~ = 1, y~ = 0, y is corrected by + b1 + b3 + b6 (Table A).
+    corr = correction_model(bundled_solution("F606W", 1, source="paper"))
+    xc, yc = corr(4096.0, 1025.0)
+    assert yc == pytest.approx(1025 + 129.384 + 0.622 + 0.026, abs=1e-12)
     assert xc == pytest.approx(4096 + 12.044 + 0.183, abs=1e-12)
+
+
+def test_table_comes_first_and_the_polynomial_sees_its_correction():
+    sol = bundled_solution("F606W", 1)
+    corr = correction_model(sol)
+    x, y = 100.0, 1500.0
+    (dxt,), (dyt,) = wfc3gwcs.LithographicGrid.for_chip(1).interpolate(
+        sol.table_x, sol.table_y, [x], [y])
+    poly = normalised_polynomial(sol.a, sol.b)
+    px, py = poly(x + dxt, y + dyt)
+    assert corr(x, y) == pytest.approx((x + dxt + px, y + dyt + py), abs=1e-12)
 
 
 def test_chip2_map_is_near_conformal_with_2048_normalisation():
@@ -184,7 +225,11 @@ def test_solution_must_match_filter_and_chip():
 
 
 def test_example_model_with_tables_differs_by_table_size():
-    plain, tabled = example_model("F606W", 1), example_model("F606W", 1, tables=True)
+    sol = example_solution_with_tables("F606W", 1)
+    bare = wfc3gwcs.distortion_model("F606W", 1, solution=sol.replace(
+        table_x=np.zeros((18, 38)), table_y=np.zeros((18, 38)), table_origin="zero"))
+    tabled = example_model("F606W", 1, tables=True)
     x, y = np.linspace(0, 4095, 100), np.linspace(0, 2050, 100)
-    d = np.hypot(*(np.array(tabled(x, y)) - np.array(plain(x, y))))
-    assert 0 < d.max() < 0.2
+    d = np.hypot(*(np.array(tabled(x, y)) - np.array(bare(x, y))))
+    reach = np.hypot(np.abs(sol.table_x).max(), np.abs(sol.table_y).max())
+    assert 0 < d.max() < 1.05 * reach

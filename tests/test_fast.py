@@ -9,8 +9,7 @@ from gwcs import WCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_model, example_wcs, full_chip_grid
 from wfc3gwcs.fast import FusedChain, fuse, unfuse
-from wfc3gwcs.fast.fused import PARALLEL_MIN
-from wfc3gwcs.fast.kernels import NEWTON_CURVATURE
+from wfc3gwcs.fast.kernels import NEWTON_CURVATURE, THREAD_MIN
 from wfc3gwcs.solution import bundled_solution
 from wfc3gwcs.wcs.fastwcs import FastWCS
 
@@ -34,13 +33,17 @@ def test_fused_chain_equals_composable_chain(filter_chip, tables):
     assert np.abs(xi - xp).max() < 1e-9 and np.abs(yi - yp).max() < 1e-9
 
 
-def test_parallel_and_serial_kernels_agree():
+def test_threaded_and_single_point_results_are_bit_identical():
     model = example_model("F775W", 2, tables=True)
     x, y = full_chip_grid(step=9)
-    assert x.size > PARALLEL_MIN
+    assert x.size > 4 * THREAD_MIN  # split over the thread pool
     X, Y = model(x, y)
-    pairs = [model(a, b) for a, b in zip(x.ravel()[:300], y.ravel()[:300], strict=True)]
-    np.testing.assert_array_equal(np.array(pairs), np.stack([X.ravel(), Y.ravel()])[:, :300].T)
+    idx = np.linspace(0, x.size - 1, 300).astype(int)  # points from every chunk
+    pairs = [model(a, b) for a, b in zip(x.ravel()[idx], y.ravel()[idx], strict=True)]
+    np.testing.assert_array_equal(np.array(pairs), np.stack([X.ravel(), Y.ravel()])[:, idx].T)
+    xi, yi = model.inverse(X, Y)
+    back = [model.inverse(a, b) for a, b in zip(X.ravel()[idx], Y.ravel()[idx], strict=True)]
+    np.testing.assert_array_equal(np.array(back), np.stack([xi.ravel(), yi.ravel()])[:, idx].T)
 
 
 def test_parameter_edits_are_honoured():
@@ -70,14 +73,14 @@ def test_fuse_refuses_unknown_kinds_and_falls_back_for_quantities():
 
 
 def test_newton_curvature_bound_holds_for_every_solution():
-    # |Hessian of the correction| / (2 min |Jacobian|) over the chip, for all 20 solutions.
+    # |Hessian of the polynomial step| / (2 min |Jacobian|) over the chip, all 20 solutions.
     y, x = np.mgrid[0:2051:64, 0:4097:64].astype(float)
     h = 1.0
     worst = 0.0
     for name in wfc3gwcs.FILTERS:
         for chip in (1, 2):
-            corr = wfc3gwcs.distortion.correction_model(bundled_solution(name, chip),
-                                                          bounds_error=False)
+            corr = wfc3gwcs.distortion.polynomial_correction_model(
+                bundled_solution(name, chip))
             xs, ys = np.clip(x, h, 4096 - h), np.clip(y, h, 2051 - h)
             f = [np.array(corr(xs + dx, ys + dy)) for dx, dy in
                  [(h, 0), (-h, 0), (0, h), (0, -h), (0, 0), (h, h), (-h, -h), (h, -h),
@@ -153,7 +156,31 @@ def test_cached_parameters_see_assignments_and_in_place_edits():
     assert model(300.0, 400.0)[1] == pytest.approx(base_m[1] + 1.0, abs=1e-9)
     model["to_meta"].translation = [0.0, 0.0]
     assert model(300.0, 400.0) == pytest.approx(unfuse(model)(300.0, 400.0), abs=1e-9)
-    inv = model.inverse
     X, Y = unfuse(model)(300.0, 400.0)
-    inv["to_meta_inverse"].translation = -model["to_meta"].translation.value
-    assert inv(X, Y) == pytest.approx((300.0, 400.0), abs=1e-6)
+    # the inverse is derived from the live parameters: no edit of it is needed
+    assert model.inverse(X, Y) == pytest.approx((300.0, 400.0), abs=1e-9)
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_inverse_follows_forward_edits(fused, rng):
+    # Issue 10: scaling every parameter by 1 + 1e-4 moved the forward 0.54 px and broke
+    # the round trip by 0.49 px; editing only c2_0 of poly_x broke it by 0.003 px.
+    model = wfc3gwcs.distortion_model("F814W", 2)
+    if not fused:
+        model = unfuse(model)
+    x, y = rng.uniform(30, 4060, 2000), rng.uniform(30, 2020, 2000)
+    inverse_before = model.inverse
+    X0, _ = model(x, y)
+    model.parameters = model.parameters * (1 + 1e-4)
+    X, Y = model(x, y)
+    assert np.abs(X - X0).max() > 0.1
+    xi, yi = model.inverse(X, Y)
+    assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+    model["poly_x"].c2_0 = model["poly_x"].c2_0.value + 0.01
+    X, Y = model(x, y)
+    xi, yi = model.inverse(X, Y)
+    assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+    # an inverse obtained before the edits follows them too where it reads the forward
+    xi, yi = inverse_before(X, Y)
+    if fused:
+        assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6

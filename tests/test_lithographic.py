@@ -32,7 +32,7 @@ def test_x_nodes_of_a_segment_move_to_the_lines():
     expected = [23.5, 23.5 + 1.5 * 112.5, 23.5 + 2.5 * 112.5, 23.5 + 3.5 * 112.5,
                 23.5 + 4.5 * 112.5, 698.5]
     np.testing.assert_array_equal(seg, expected)
-    assert nodes[0] == pytest.approx(11.75) and nodes[-1] == pytest.approx(4084.75)
+    assert nodes[0] == 0.0 and nodes[-1] == 4096.0  # strips: the detector-edge columns
     # every segment starts and ends on a line
     for k in range(6):
         assert nodes[1 + 6 * k] == LINES[k] and nodes[6 + 6 * k] == LINES[k + 1]
@@ -100,8 +100,9 @@ def test_y_line_is_a_discontinuity():
     ty[8:, :] = 0.5  # rows above y = 911
     table = LithographicTable(np.zeros(grid.shape), ty, grid=grid)
     x = np.linspace(0, 4096, 40)
-    assert np.all(table(x, np.full_like(x, 911 - 1e-9))[1] == 0.0)
-    assert np.all(table(x, np.full_like(x, 911.0))[1] == 0.5)
+    # released routine: a point on the y line belongs to the zone below it
+    assert np.all(table(x, np.full_like(x, 911.0))[1] == 0.0)
+    assert np.all(table(x, np.full_like(x, np.nextafter(911.0, 2051)))[1] == 0.5)
 
 
 def test_edge_strips_are_linear_in_y_only(rng):

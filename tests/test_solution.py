@@ -1,4 +1,5 @@
-"""The bundled solution: transcription of Tables A and 3, provenance, name checks."""
+"""The bundled solutions: the released routine's numbers (default) and the transcription of
+Tables A and 3 (``source="paper"``), provenance, name checks."""
 
 from importlib import resources
 
@@ -19,7 +20,7 @@ def test_filters_are_the_papers_ten():
 
 def test_table2_f606w_values_where_tables_agree():
     # Table 2 of the paper (F606W), terms w = 1..9, for the columns that match Table A.
-    s1, s2 = bundled_solution("F606W", 1), bundled_solution("F606W", 2)
+    s1, s2 = paper("F606W", 1), paper("F606W", 2)
     assert s1.a == (0, 0, 12.044, -6.222, 0.065, 0.183, -0.054, 0.033, 0.023)
     assert s1.b[:8] == (129.384, 1.868, 0.622, 5.526, -3.211, 0.026, 0.080, -0.034)
     assert s2.a[:2] + s2.a[3:] == (0, 0, -6.069, 0.001, 0.096, 0.037, 0.076, 0.036)
@@ -27,7 +28,7 @@ def test_table2_f606w_values_where_tables_agree():
 
 
 def test_table_a_is_used_where_table2_disagrees_and_it_is_recorded():
-    s1, s2 = bundled_solution("F606W", 1), bundled_solution("F606W", 2)
+    s1, s2 = paper("F606W", 1), paper("F606W", 2)
     assert (s1.b[8], s2.a[2], s2.b[6]) == (0.009, 11.959, 0.009)
     data = yaml.safe_load(resources.files("wfc3gwcs").joinpath("data/bellini2011.yaml")
                           .read_text())
@@ -38,28 +39,63 @@ def test_table_a_is_used_where_table2_disagrees_and_it_is_recorded():
 
 
 def test_table_a_spot_values_other_filters():
-    assert bundled_solution("F225W", 1).b[0] == 129.230
-    assert bundled_solution("F336W", 2).a[5] == -0.151
-    assert bundled_solution("F850LP", 2).a[3] == -5.985
-    assert bundled_solution("F775W", 1).a[8] == 0.075
+    assert paper("F225W", 1).b[0] == 129.230
+    assert paper("F336W", 2).a[5] == -0.151
+    assert paper("F850LP", 2).a[3] == -5.985
+    assert paper("F775W", 1).a[8] == 0.075
 
 
 def test_table3_rows():
-    lin = bundled_solution("F606W", 2).linear
+    lin = paper("F606W", 2).linear
     assert (lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D) == (-2.020, 2073.410, -12.035, -2.367,
                                                           2.363, -12.031)
     assert (lin.scale, lin.DX, lin.DY) == (0.999997, 0.0, 0.0)
-    f775 = bundled_solution("F775W", 1).linear
+    f775 = paper("F775W", 1).linear
     assert (f775.scale, f775.DX, f775.DY) == (1.000004, 0.260, -1.470)
 
 
+def paper(filter, chip):
+    return bundled_solution(filter, chip, source="paper")
+
+
+def test_released_polynomials_round_to_table_a(filter_chip):
+    released, printed = bundled_solution(*filter_chip), paper(*filter_chip)
+    for r, p in zip(released.a + released.b, printed.a + printed.b, strict=True):
+        assert abs(r - p) <= 0.0005 + 1e-12  # Table A is the 3-decimal rounding
+
+
+def test_released_dy_differs_from_table_3_for_eight_filters():
+    differ = [f for f in wfc3gwcs.FILTERS
+              if bundled_solution(f, 1).linear.DY != paper(f, 1).linear.DY]
+    assert differ == ["F225W", "F336W", "F390W", "F438W", "F555W", "F775W", "F814W",
+                      "F850LP"]
+    assert (bundled_solution("F555W", 2).linear.DY, paper("F555W", 2).linear.DY) == (
+        -0.685, -0.535)
+    for f in wfc3gwcs.FILTERS:  # everything else agrees
+        r, p = bundled_solution(f, 2).linear, paper(f, 2).linear
+        assert (r.dx, r.dy, r.A, r.B, r.C, r.D, r.scale, r.DX) == (
+            p.dx, p.dy, p.A, p.B, p.C, p.D, p.scale, p.DX)
+
+
 def test_every_solution_degenerate_terms_are_zero(filter_chip):
-    sol = bundled_solution(*filter_chip)
-    # a_1 = a_2 = 0 in all of Table A (the x-correction's linear terms are degenerate).
-    assert sol.a[:2] == (0.0, 0.0)
-    assert sol.table_origin == "zero"
-    assert not sol.table_x.any() and not sol.table_y.any()
-    assert sol.provenance["bibcode"] == "2011PASP..123..622B"
+    for sol in (bundled_solution(*filter_chip), paper(*filter_chip)):
+        # a_1 = a_2 = 0 (the x-correction's linear terms are degenerate).
+        assert sol.a[:2] == (0.0, 0.0)
+        assert sol.provenance["bibcode"] == "2011PASP..123..622B"
+    released = bundled_solution(*filter_chip)
+    assert released.table_origin == "released"
+    # values at 0.001 px, rms 0.015-0.038 px, max 0.08-0.21 px (issue 10)
+    both = np.concatenate([released.table_x.ravel(), released.table_y.ravel()])
+    assert np.abs(np.round(both * 1000) - both * 1000).max() < 1e-6
+    assert 0.01 < np.sqrt(np.mean(both**2)) < 0.04 and 0.07 < np.abs(both).max() < 0.22
+    printed = paper(*filter_chip)
+    assert printed.table_origin == "zero"
+    assert not printed.table_x.any() and not printed.table_y.any()
+
+
+def test_repr_is_short():
+    text = repr(bundled_solution("F606W", 1))
+    assert len(text) < 150 and "F606W chip 1" in text and "released" in text
 
 
 def test_filter_names_are_case_insensitive():

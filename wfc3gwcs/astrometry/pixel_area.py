@@ -3,13 +3,14 @@
 The area on the sky of a detector pixel is ``|det J|`` of the map detector -> tangent plane.
 For the pipeline of :func:`wfc3gwcs.build_wcs` that Jacobian factorises exactly::
 
-    J = s^2 r^2 * SCALE^2 * det(L) * det(I + J_poly + J_table)
+    J = s^2 r^2 * SCALE^-2 * det(L) * det(I + J_poly(u)) * det(I + J_table(x))
 
-* ``I + J_poly + J_table``: the chip's correction ``x_c = x + P(x, y) + T(x, y)``
-  (Sects. 2-3): analytic derivatives of the normalised cubic and of the bilinear
-  look-up table inside the lithographic zone of each pixel;
-* ``L``: chip[2] -> chip[1] linear terms (Table 3; identity for chip[1]);
-* ``SCALE``: the filter's scale into the meta frame (Table 3);
+* ``I + J_table``: the look-up-table step ``u = x + T(x)`` (Sect. 3): the derivative of
+  the bilinear table inside the lithographic zone of each pixel;
+* ``I + J_poly``: the polynomial step ``x_c = u + P(u)`` at the table-corrected position
+  (Sect. 2, the released routine's order);
+* ``L``: chip[2] -> chip[1] linear terms (identity for chip[1]);
+* ``SCALE``: the filter's scale into the meta frame (``X = 2048 + (x_c1 + DX - 2048)/SCALE``);
 * ``s = 39.773 mas x VAFACTOR`` and ``r`` the pointing's scale ratio (the conformal
   meta -> tangent step; its rotation and parity do not change areas).
 
@@ -35,15 +36,7 @@ from typing import Literal
 import numpy as np
 from astropy.io import fits
 
-from ..conventions import (
-    CHIP_SHAPE_XY,
-    PAPER_MINUS_ASTROPY,
-    PLATE_SCALE_MAS,
-    POLY_CENTRE,
-    POLY_NORM,
-)
-from ..models.linear import PHI_NORM
-from ..models.lithographic import LithographicGrid
+from ..conventions import CHIP_SHAPE_XY, PLATE_SCALE_MAS
 from ..solution import Solution, bundled_solution, normalize_chip, normalize_filter
 
 __all__ = [
@@ -69,17 +62,6 @@ def _solution(filter: str, chip: int, solution: Solution | None) -> Solution:
     return solution
 
 
-def _polynomial_derivatives(coeffs: Sequence[float], xn: np.ndarray, yn: np.ndarray
-                            ) -> tuple[np.ndarray, np.ndarray]:
-    """d/dx~ and d/dy~ of sum c_w P_w(x~, y~), Table A term order."""
-    c = coeffs
-    ddx = (c[0] + 2 * c[2] * xn + c[3] * yn + 3 * c[5] * xn**2 + 2 * c[6] * xn * yn
-           + c[7] * yn**2)
-    ddy = (c[1] + c[3] * xn + 2 * c[4] * yn + c[6] * xn**2 + 2 * c[7] * xn * yn
-           + 3 * c[8] * yn**2)
-    return ddx, ddy
-
-
 def distortion_jacobian(filter: str, chip: int, x, y, *, solution: Solution | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return the analytic Jacobian of detector pixels -> meta frame at ``(x, y)``.
@@ -103,34 +85,19 @@ def distortion_jacobian(filter: str, chip: int, x, y, *, solution: Solution | No
         does not change derivatives) with respect to ``(x, y)``, dimensionless (meta pixels
         per detector pixel), shaped like the broadcast of ``x`` and ``y``. The look-up table
         contributes the derivative of its bilinear form inside the zone of each point (the
-        table is discontinuous across lithographic lines; on a line the zone above/right is
-        used, as in its evaluation).
+        table is discontinuous across lithographic lines; on a line the zone that owns it is
+        used, as in its evaluation). Computed by the same compiled kernel as the forward
+        model (:mod:`wfc3gwcs.fast.kernels`).
     """
+    from ..distortion import solution_model
+
     sol = _solution(filter, chip, solution)
-    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-    xp, yp = x + PAPER_MINUS_ASTROPY, y + PAPER_MINUS_ASTROPY
-    (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-    xn, yn = (xp - cx) / nx, (yp - cy) / ny
-    pax, pay = _polynomial_derivatives(sol.a, xn, yn)
-    pbx, pby = _polynomial_derivatives(sol.b, xn, yn)
-    j11 = 1.0 + pax / nx
-    j12 = pay / ny
-    j21 = pbx / nx
-    j22 = 1.0 + pby / ny
-    if sol.table_x.any() or sol.table_y.any():
-        grid = LithographicGrid.for_chip(sol.chip)
-        _, _, tx_x, tx_y, ty_x, ty_y = grid.interpolate(sol.table_x, sol.table_y, xp, yp,
-                                                        jacobian=True)
-        j11, j12, j21, j22 = j11 + tx_x, j12 + tx_y, j21 + ty_x, j22 + ty_y
-    lin = sol.linear
-    if sol.chip == 2:
-        ph_x, ph_y = PHI_NORM
-        l11, l12 = 1.0 + lin.A / ph_x, lin.B / ph_y
-        l21, l22 = lin.C / ph_x, 1.0 + lin.D / ph_y
-        j11, j12, j21, j22 = (l11 * j11 + l12 * j21, l11 * j12 + l12 * j22,
-                              l21 * j11 + l22 * j21, l21 * j12 + l22 * j22)
-    k = lin.scale
-    return k * j11, k * j12, k * j21, k * j22
+    chain = solution_model(sol, bounds_error=False)
+    jac, bad = chain.jacobian(x, y)
+    if bad:
+        raise ValueError(f"{bad} point(s) outside the chip or non-finite; (x, y) must be"
+                         " full-chip astropy pixels, -0.5 <= x <= 4095.5, -0.5 <= y <= 2050.5")
+    return jac
 
 
 def pixel_area(filter: str, chip: int, x, y, *, solution: Solution | None = None,

@@ -154,6 +154,17 @@ class FusedChain(CompoundModel):
             return key[1]
         return v
 
+    def jacobian(self, x, y):
+        """``((dX/dx, dX/dy, dY/dx, dY/dy), n_bad)`` of a forward chain at ``(x, y)`` (its
+        input convention), by the forward kernel; NaN (and counted) off the chip."""
+        from .pieces import chain_jacobian
+
+        if self.kind != "distortion":
+            raise TypeError("jacobian is defined for a forward distortion chain")
+        table = self.table
+        return chain_jacobian(self.forward_params(), table.grid, table.table_x,
+                              table.table_y, not table.is_zero, x, y)
+
     def inverse_params(self) -> tuple[np.ndarray, np.ndarray, float, float, int]:
         """``(q, p, reach, tolerance, max_iterations)`` of the inverse kernel, read live."""
         q, p = self._inverse_vectors()
