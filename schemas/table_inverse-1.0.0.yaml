@@ -24,7 +24,8 @@ allOf:
       tolerance:
         description: Newton step (pixels) below which a point has converged.
         type: number
-        exclusiveMinimum: 0
+        minimum: 0
+        exclusiveMinimum: true
         default: 1.0e-10
       max_iterations:
         description: Upper bound on Newton steps.

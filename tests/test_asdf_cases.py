@@ -12,7 +12,6 @@ from asdf import yamlutil
 from astropy.coordinates import ICRS
 from astropy.modeling import CompoundModel, Model
 from astropy.modeling.models import (
-    Identity,
     Pix2Sky_TAN,
     RotateNative2Celestial,
     Scale,
@@ -26,7 +25,12 @@ import wfc3gwcs.examples
 from wfc3gwcs.conventions import PLATE_SCALE_MAS
 from wfc3gwcs.distortion import correction_model
 from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
-from wfc3gwcs.models import CorrectionInverse, LithographicGrid, LithographicTable
+from wfc3gwcs.models import (
+    LithographicGrid,
+    LithographicTable,
+    PolynomialInverse,
+    TableInverse,
+)
 from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
 from wfc3gwcs.models.polynomial import normalised_polynomial
 
@@ -43,13 +47,20 @@ def small_wcs(filter: str = "F606W", chip: int = 1, tables: bool = True) -> WCS:
                 (world, None)])
 
 
-def bare_inverse() -> CorrectionInverse:
-    """A CorrectionInverse on its own, with non-default settings."""
+def bare_inverse() -> TableInverse:
+    """A TableInverse on its own, with non-default settings."""
     sol = example_solution_with_tables("F814W", 2, seed=3)
     table = LithographicTable(sol.table_x, sol.table_y, chip=2, bounds_error=False,
                               fill_value=-99.0, name="t2")
-    return CorrectionInverse(sol.a, sol.b, table, tolerance=1e-9, max_iterations=17,
-                             bounds_error=False, fill_value=-1.5, name="bare_inverse")
+    return TableInverse(table, tolerance=1e-9, max_iterations=17, bounds_error=False,
+                        fill_value=-1.5, name="bare_inverse")
+
+
+def bare_polynomial_inverse() -> PolynomialInverse:
+    """A PolynomialInverse on its own, with non-default settings."""
+    sol = wfc3gwcs.bundled_solution("F275W", 1)
+    return PolynomialInverse(normalised_polynomial(sol.a, sol.b), tolerance=1e-11,
+                             max_iterations=12, name="bare_poly_inverse")
 
 
 def custom_grid_table() -> LithographicTable:
@@ -76,6 +87,7 @@ def model_cases():
         ("inverse-in-chain", lambda: correction_model(
             example_solution_with_tables("F606W", 2)).inverse),
         ("inverse-bare", bare_inverse),
+        ("polynomial-inverse-bare", bare_polynomial_inverse),
         ("chain-tables-chip1", lambda: example_model("F606W", 1, tables=True)),
         ("chain-tables-chip2", lambda: example_model("F606W", 2, tables=True)),
     ]
@@ -128,16 +140,16 @@ def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.nda
 
     Chains with a bounding box: over the box (astropy pixels), plus the lithographic
     lines (paper x = 2048.5 +/- 675 k, y = 911 or 1140). A table: over its grid's domain
-    (paper convention), plus every node and zone edge. A CorrectionInverse: the forward
-    correction of a raw grid (paper convention), i.e. corrected positions whose preimage
-    is on the chip. ``margin`` (pixels) shrinks the domain on every side.
+    (paper convention), plus every node and zone edge. A step inverse or an inverse
+    correction chain: the forward images of a raw grid (paper convention), i.e. positions
+    whose preimage is on the chip. ``margin`` (pixels) shrinks the domain on every side.
     """
     x_lines, y_lines = np.array(X_LINES), np.array(list(Y_LINE.values()))
     if isinstance(model, LithographicTable):
         domain = model.grid.domain
         extra = ([*model.grid.x_nodes, *model.grid.x_edges],
                  [*model.grid.y_nodes, *model.grid.y_edges])
-    elif isinstance(model, CorrectionInverse):
+    elif _forward_of(model) is not None:
         domain = ((2.0, 4094.0), (2.0, 2049.0))
         extra = (x_lines[1:-1], y_lines)
     else:
@@ -149,10 +161,21 @@ def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.nda
     domain = ((x0 + margin, x1 - margin), (y0 + margin, y1 - margin))
     extra = tuple(_within(e, lo, hi) for e, (lo, hi) in zip(extra, domain, strict=True))
     x, y = _grid(*domain, extra_x=extra[0], extra_y=extra[1])
-    if isinstance(model, CorrectionInverse):
-        forward = Identity(2) + normalised_polynomial(model.a, model.b) + model.table
+    forward = _forward_of(model)
+    if forward is not None:
         return forward(x, y)
     return x, y
+
+
+def _forward_of(model: Model) -> Model | None:
+    """The forward step or chain that a step inverse (or a chain of them) inverts."""
+    if isinstance(model, (TableInverse, PolynomialInverse)):
+        return model.inverse
+    if isinstance(model, CompoundModel) and all(
+            isinstance(m, (TableInverse, PolynomialInverse))
+            for m in (model.left, model.right)):
+        return model.inverse
+    return None
 
 
 def has_inverse(model: Model) -> bool:
@@ -165,7 +188,12 @@ def has_inverse(model: Model) -> bool:
 
 def user_bbox(model: Model):
     bbox = model._user_bounding_box
-    return None if bbox is None else model.bounding_box.bounding_box(order="F")
+    if bbox is None:
+        return None
+    try:
+        return model.bounding_box.bounding_box(order="F")
+    except NotImplementedError:  # explicitly disabled (astropy does so on derived
+        return None  # inverses): the same as none once written
 
 
 def assert_bit_identical(expected, actual, what: str) -> None:
@@ -198,7 +226,7 @@ def assert_same_model(expected: Model, actual: Model, where: str = "model") -> N
         assert actual.grid == expected.grid
         assert (actual.bounds_error, repr(actual.fill_value)) == (
             expected.bounds_error, repr(expected.fill_value))
-    if isinstance(expected, CorrectionInverse):
+    if isinstance(expected, (TableInverse, PolynomialInverse)):
         assert (actual.tolerance, actual.max_iterations, actual.bounds_error) == (
             expected.tolerance, expected.max_iterations, expected.bounds_error)
         assert repr(actual.fill_value) == repr(expected.fill_value)

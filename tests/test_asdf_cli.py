@@ -42,7 +42,7 @@ def test_export_all_writes_20_solutions(tmp_path):
         for c in (1, 2):
             solution = wfc3gwcs.load(out / f"{f.lower()}_chip{c}.asdf")
             assert solution == wfc3gwcs.bundled_solution(f, c)
-            assert solution.table_origin == "zero"
+            assert solution.table_origin == "released"
     # a second run refuses to overwrite, and leaves the files alone ...
     before = {n: (out / n).read_bytes() for n in names}
     proc = run("export", "--all", "-o", str(out), cwd=tmp_path)

@@ -15,7 +15,8 @@ from test_asdf_cases import leaves, model_cases, solution_cases, wcs_cases
 import wfc3gwcs.models
 from wfc3gwcs.asdf import extension as ext
 
-SCHEMA_NAMES = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
+SCHEMA_NAMES = ("lithographic_table-1.1.0", "table_inverse-1.0.0", "polynomial_inverse-1.0.0",
+                "solution-1.1.0")
 MANIFEST_SCHEMA = "asdf://asdf-format.org/core/schemas/extension_manifest-1.0.0"
 
 
@@ -47,7 +48,7 @@ def test_entry_points_are_registered():
 def test_public_model_classes_are_discovered():
     classes = public_model_classes()
     names = {c.__name__ for c in classes}
-    assert {"LithographicTable", "CorrectionInverse"} <= names
+    assert {"LithographicTable", "TableInverse", "PolynomialInverse"} <= names
 
 
 @pytest.mark.parametrize("cls", public_model_classes(), ids=lambda c: c.__name__)
@@ -111,7 +112,7 @@ def test_schema_is_valid_against_the_metaschema(name):
 def test_schema_check_rejects_a_broken_schema():
     """The metaschema check above can fail: a schema with a bad keyword value is refused."""
     schema = yaml.safe_load(asdf.get_config().resource_manager[
-        ext.SCHEMA_URI_PREFIX + "lithographic_table-1.0.0"])
+        ext.SCHEMA_URI_PREFIX + "lithographic_table-1.1.0"])
     schema["definitions"]["cells"]["minItems"] = "one"
     with pytest.raises(asdf.exceptions.ValidationError):
         asdf.schema.check_schema(schema)
@@ -124,7 +125,9 @@ def test_manifest_is_valid_and_lists_every_schema():
     assert manifest["id"] == ext.MANIFEST_URI
     assert manifest["extension_uri"] == ext.EXTENSION_URI
     tags = {t["tag_uri"]: t["schema_uri"] for t in manifest["tags"]}
-    assert tags == {ext.TAG_URI_PREFIX + n: ext.SCHEMA_URI_PREFIX + n for n in SCHEMA_NAMES}
+    legacy = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
+    assert tags == {ext.TAG_URI_PREFIX + n: ext.SCHEMA_URI_PREFIX + n
+                    for n in SCHEMA_NAMES + legacy}  # legacy tags: listed to be refused
     bad = dict(manifest, tags=[{"schema_uri": "x"}])  # tag_uri is required
     with pytest.raises(asdf.exceptions.ValidationError):
         asdf.schema.validate(bad, schema=asdf.schema.load_schema(MANIFEST_SCHEMA))
@@ -132,7 +135,7 @@ def test_manifest_is_valid_and_lists_every_schema():
 
 def test_schema_example_validates_and_loads(tmp_path):
     """The example in the lithographic_table schema is valid and reads as a model."""
-    uri = ext.SCHEMA_URI_PREFIX + "lithographic_table-1.0.0"
+    uri = ext.SCHEMA_URI_PREFIX + "lithographic_table-1.1.0"
     schema = yaml.safe_load(asdf.get_config().resource_manager[uri])
     example = schema["examples"][0][2]
     body = "model: " + example.strip().replace("\n", "\n  ")
@@ -159,7 +162,7 @@ def test_every_schema_file_is_packaged():
     config = tomllib.loads((repo / "pyproject.toml").read_text())
     globs = config["tool"]["setuptools"]["package-data"]["wfc3gwcs.asdf"]
     files = sorted(p.relative_to(repo) for p in (repo / "schemas").rglob("*") if p.is_file())
-    assert len(files) == 4
+    assert len(files) == 8  # 4 current schemas, 3 legacy (refused on reading), manifest
     for rel in files:
         packaged = Path("schemas", *rel.parts[1:]).as_posix()
         assert any(fnmatch.fnmatch(packaged, g) and packaged.count("/") == g.count("/")
@@ -187,8 +190,7 @@ def test_distortion_model_is_stored_as_its_composable_chain(tmp_path):
         node = af.tree["model"]
         assert node._tag.startswith("tag:stsci.edu:asdf/transform/compose-1.")
         assert node["name"] == "wfc3uvis_f555w_chip2"
-        assert node["inverse"]._tag.startswith("tag:stsci.edu:asdf/transform/compose-1.")
-        assert node["inverse"]["name"] == "wfc3uvis_f555w_chip2_inverse"
+        assert "inverse" not in node  # derived from the parts' inverses on reading
     loaded = wfc3gwcs.load(path)
     assert type(loaded) is type(model)
     assert type(loaded.inverse) is type(model.inverse)
@@ -227,3 +229,18 @@ def test_build_wcs_is_stored_as_a_plain_gwcs_wcs(tmp_path):
     assert loaded.pixel_shape == wcs.pixel_shape and loaded.name == wcs.name
     path = wfc3gwcs.save(small_wcs(), tmp_path / "small.asdf")
     assert type(wfc3gwcs.load(path)) is WCS
+
+
+def test_a_renamed_or_deep_copied_chain_keeps_the_fast_path(tmp_path):
+    """The fast path is recognised by the chain's structure and types, not its name."""
+    import copy
+
+    from wfc3gwcs.fast import FusedChain
+
+    model = copy.deepcopy(wfc3gwcs.distortion_model("F390W", 2))
+    assert isinstance(model, FusedChain)
+    model.name = "my own name"
+    loaded = wfc3gwcs.load(wfc3gwcs.save(model, tmp_path / "renamed.asdf"))
+    assert isinstance(loaded, FusedChain) and loaded.name == "my own name"
+    assert loaded(100.0, 200.0) == model(100.0, 200.0)
+    assert isinstance(loaded.inverse, FusedChain)

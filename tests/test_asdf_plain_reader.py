@@ -50,7 +50,7 @@ def walk(node):
     from astropy.modeling import CompoundModel, Model
     if isinstance(node, Tagged):
         out["tagged"].append(node._tag)
-        if node._tag.endswith("lithographic_table-1.0.0"):
+        if node._tag.endswith("lithographic_table-1.1.0"):
             out["tables"].append(np.asarray(node["table_x"]).tolist())
     if type(node).__name__ in ("Frame2D", "CelestialFrame", "CompositeFrame"):
         out["frames"].append([type(node).__name__, node.name])
@@ -138,8 +138,8 @@ def check_standard_pieces(out: dict, solution) -> None:
             assert matrix == leaf.matrix.value.tolist()
             assert translation == leaf.translation.value.tolist()
     assert {"Shift", "Scale", "Mapping", "Identity"} <= set(out["models"])
-    assert TAG + "lithographic_table-1.0.0" in out["tagged"]
-    assert TAG + "correction_inverse-1.0.0" in out["tagged"]
+    assert TAG + "lithographic_table-1.1.0" in out["tagged"]
+    assert TAG + "table_inverse-1.0.0" in out["tagged"]
     assert out["tables"][0] == solution.table_x.tolist()  # arrays intact in the raw node
     for text in (out["info"], out["asdftool_info"]):
         assert "(TaggedDict)" in text and "(CompoundModel)" in text
@@ -156,7 +156,7 @@ def test_solution_file_opens_without_wfc3gwcs(mode, tmp_path):
     out = read_without_wfc3gwcs(path, mode, tmp_path)
     check_disabled(out, mode)
     check_standard_pieces(out, solution)
-    assert TAG + "solution-1.0.0" in out["tagged"]
+    assert TAG + "solution-1.1.0" in out["tagged"]
     doc = out["solution"]
     assert (doc["filter"], doc["chip"]) == ("F606W", 2)
     assert doc["polynomial"] == {"a": list(solution.a), "b": list(solution.b)}

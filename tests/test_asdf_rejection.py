@@ -76,7 +76,7 @@ def break_inputs(tree):
 
 def break_future_version(tree):
     node = table_node(tree)
-    node._tag = node._tag.replace("-1.0.0", "-2.0.0")
+    node._tag = node._tag.replace("-1.1.0", "-2.0.0")
 
 
 def break_cells(tree):
@@ -84,7 +84,7 @@ def break_cells(tree):
 
 
 def break_inverse_coefficients(tree):
-    find_tagged(tree, TAG + "correction_inverse-")["a"] = [0.0] * 8
+    find_tagged(tree, TAG + "table_inverse-")["max_iterations"] = 0
 
 
 BREAKS = {
@@ -95,7 +95,7 @@ BREAKS = {
     "nan-values": (break_nan, ["table_y", "non-finite", "[4, 7]"]),
     "wrong-input-count": (break_inputs, ["inputs", "too long"]),
     "unknown-future-tag-version": (break_future_version, [
-        "unsupported tag", "lithographic_table-2.0.0", "lithographic_table-1.0.0", "newer"]),
+        "unsupported tag", "lithographic_table-2.0.0", "lithographic_table-1.1.0", "newer"]),
     "cells-per-zone": (break_cells, ["y_cells", "one count per zone"]),
 }
 
@@ -133,11 +133,10 @@ def test_raw_writer_round_trips_an_unbroken_tree(tmp_path):
     assert np.array_equal(wfc3gwcs.load(path)(x, y), model(x, y))
 
 
-def test_inverse_with_wrong_coefficient_count_is_rejected(tmp_path):
+def test_inverse_with_a_bad_solver_setting_is_rejected(tmp_path):
     tree = raw_tree(example_model("F606W", 2, tables=True), tmp_path, "model")
     break_inverse_coefficients(tree)
-    too_short = r"validation failed at \S*/a: \[0\.0(, 0\.0){7}\] is too short"
-    with pytest.raises(FileFormatError, match=too_short):
+    with pytest.raises(FileFormatError, match=r"max_iterations: 0 is less than the minimum"):
         wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
 
 
@@ -167,15 +166,33 @@ def test_solution_without_bibcode_is_rejected(tmp_path):
         wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
 
 
-@pytest.mark.parametrize("name", ["solution", "correction_inverse", "lithographic_table"])
-def test_any_future_tag_version_is_refused(name, tmp_path):
+@pytest.mark.parametrize(("name", "version"), [
+    ("solution", "1.1.0"), ("table_inverse", "1.0.0"), ("polynomial_inverse", "1.0.0"),
+    ("lithographic_table", "1.1.0")])
+def test_any_future_tag_version_is_refused(name, version, tmp_path):
     tree = raw_tree(example_solution_with_tables("F606W", 1), tmp_path, "solution")
     node = find_tagged(tree, TAG + name + "-")
-    node._tag = node._tag.replace("-1.0.0", "-1.1.0")  # even a minor version is unknown
+    node._tag = node._tag.replace(f"-{version}", "-1.2.0")  # even a minor version is unknown
     with pytest.raises(FileFormatError) as info:
         wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
-    assert f"unsupported tag '{TAG}{name}-1.1.0'" in str(info.value)
-    assert f"{TAG}{name}-1.0.0" in str(info.value)  # what this version reads
+    assert f"unsupported tag '{TAG}{name}-1.2.0'" in str(info.value)
+    assert f"{TAG}{name}-{version}" in str(info.value)  # what this version reads
+
+
+@pytest.mark.parametrize("name", ["solution", "lithographic_table"])
+def test_files_of_the_paper_as_printed_form_are_refused_clearly(name, tmp_path):
+    # wfc3gwcs 0.1 wrote the paper-as-printed form with the 1.0.0 tags.
+    if name == "solution":
+        tree = raw_tree(example_solution_with_tables("F606W", 1), tmp_path, "solution")
+    else:
+        tree = raw_tree(example_table(1), tmp_path, "model")
+    node = find_tagged(tree, TAG + name + "-")
+    node._tag = node._tag.replace("-1.1.0", "-1.0.0")
+    if name == "lithographic_table":  # the 1.0.0 grid had no line-zone keys
+        for key in ("x_line_zone", "y_line_zone"):
+            del node["grid"][key]
+    with pytest.raises(FileFormatError, match="paper-as-printed form"):
+        wfc3gwcs.load(write_raw(tmp_path / "b.asdf", tree))
 
 
 def test_other_warnings_are_passed_on(tmp_path):

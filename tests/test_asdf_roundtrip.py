@@ -23,7 +23,8 @@ from test_asdf_cases import (
 import wfc3gwcs
 from wfc3gwcs.distortion import solution_model
 from wfc3gwcs.examples import example_model, example_solution_with_tables
-from wfc3gwcs.models import CorrectionInverse, LithographicTable
+from wfc3gwcs.fast.layout import forward_layout
+from wfc3gwcs.models import LithographicTable, PolynomialInverse, TableInverse
 from wfc3gwcs.solution import Solution
 
 CASES = model_cases() + solution_cases() + wcs_cases()
@@ -91,16 +92,19 @@ def test_cases_cover_every_bundled_solution_and_model_class():
 
 
 def test_chain_inverse_shares_the_table_after_reading(tmp_path):
-    """The inverse's table is written as a YAML alias and read back as the same object."""
+    """The step inverses' table and polynomial are written as YAML aliases and read back
+    as the same objects as the forward's."""
     model = example_model("F606W", 2, tables=True)
     loaded = assert_roundtrip(model, tmp_path)
     tables = [m for m in loaded.traverse_postorder() if isinstance(m, LithographicTable)]
-    correction = next(m for m in loaded.traverse_postorder() if m.name == "correction")
-    assert isinstance(correction.inverse, CorrectionInverse)
-    assert len(tables) == 1 and correction.inverse.table is tables[0]
+    layout = forward_layout(loaded)
+    assert isinstance(layout.table_step.inverse, TableInverse)
+    assert len(tables) == 1 and layout.table_step.inverse.table is tables[0]
+    assert isinstance(layout.polynomial_step.inverse, PolynomialInverse)
+    assert layout.polynomial_step.inverse.polynomial is layout.polynomial_step.right
     text = (tmp_path / "roundtrip.asdf").read_bytes().split(b"\n...\n")[0].decode()
-    assert text.count("lithographic_table-1.0.0>") == 1
-    assert "table: *id" in text
+    assert text.count("lithographic_table-1.1.0>") == 1
+    assert "table: *id" in text and "polynomial: *id" in text
 
 
 def test_roundtrip_of_a_loaded_object_is_stable(tmp_path):
@@ -118,14 +122,14 @@ def test_solution_document_records_provenance(tmp_path):
     path = wfc3gwcs.save(wfc3gwcs.bundled_solution("F606W", 1), tmp_path / "s.asdf")
     with asdf.open(path, _force_raw_types=True) as af:  # the tagged tree, as written
         prov = af.tree["solution"]
-        assert prov._tag == "asdf://wfc3gwcs.org/wfc3gwcs/tags/solution-1.0.0"
+        assert prov._tag == "asdf://wfc3gwcs.org/wfc3gwcs/tags/solution-1.1.0"
         assert (prov["filter"], prov["chip"]) == ("F606W", 1)
         p = prov["provenance"]
         assert p["bibcode"] == "2011PASP..123..622B"
-        assert p["source_tables"]["polynomial"] == "Table A"
-        assert p["source_tables"]["linear"] == "Table 3"
-        assert p["table_origin"] == "zero"
-        assert "zero placeholder" in p["source_tables"]["lookup"]
+        assert p["source_tables"]["polynomial"].startswith("released routine")
+        assert p["form"] == "released-routine" and p["table_origin"] == "released"
+        assert p["source_tables"]["linear"].startswith("released routine")
+        assert "released routine" in p["source_tables"]["lookup"]
         assert p["software"] == {"name": "wfc3gwcs", "version": wfc3gwcs.__version__}
         assert p["created"].endswith("Z") and p["created"][:2] == "20"
         assert list(prov["polynomial"]["a"]) == list(wfc3gwcs.bundled_solution("F606W", 1).a)
