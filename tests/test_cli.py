@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 from astropy.table import Table
+from released_reference import released_meta
 
 import wfc3gwcs
 
@@ -25,9 +26,10 @@ def test_demo_prints_summary_for_every_filter():
         for row in rows:
             round_trip = float(row.split()[-1])
             assert round_trip < 1e-6
-    # F606W chip 2 centre: Sect. 5.1 value through SCALE and +200
+    # F606W chip 2 centre: the released routine's value (independent transcription)
     row = next(ln for ln in lines if ln.startswith("F606W ") and ln.split()[1] == "2")
-    assert row.split()[2:4] == ["2045.980", "3297.404"]
+    X, Y = released_meta("F606W", 2, 2048.0, 1024.0)
+    assert row.split()[2:4] == [f"{X[0]:.3f}", f"{Y[0]:.3f}"]
 
 
 @pytest.fixture

@@ -75,14 +75,20 @@ def test_one_arrow_per_table_cell():
     rows = grid.cell("y", y[:, 0])
     np.testing.assert_array_equal(cols, np.arange(38))  # one point in each cell
     np.testing.assert_array_equal(rows, np.arange(18))
-    assert not dx.any()  # bundled tables are zero
+    sol = wfc3gwcs.bundled_solution("F606W", 2)
+    expected, _ = LithographicGrid.for_chip(2).interpolate(sol.table_x, sol.table_y, x, y)
+    np.testing.assert_array_equal(dx, expected)  # the released tables, cell by cell
+    assert dx.any()
 
 
-def test_zero_table_is_said_so():
-    fig = plotting.plot_distortion("F606W", 1, "table")
-    assert "bundled tables are zero" in fig._suptitle.get_text()
+def test_table_origin_is_said_so():
+    paper = {1: wfc3gwcs.bundled_solution("F606W", 1, source="paper")}
+    fig = plotting.plot_distortion("F606W", 1, "table", solutions=paper)
+    assert "zero tables" in fig._suptitle.get_text()
+    fig = plotting.plot_table("F606W", 1, solutions=paper)
+    assert "does not print" in fig.axes[0].get_title()
     fig = plotting.plot_table("F606W", 1)
-    assert "does not publish" in fig.axes[0].get_title()
+    assert "released routine" in fig.axes[0].get_title()
 
 
 def test_table_map_shows_the_table_values():

@@ -9,6 +9,7 @@ from astropy.coordinates import SkyCoord
 from astropy.io import fits
 from astropy.wcs import WCS as FitsWCS
 
+import wfc3gwcs
 from wfc3gwcs.examples import example_solution_with_tables, example_wcs
 from wfc3gwcs.wcs import Pointing, build_wcs
 from wfc3gwcs.wcs.export import sip_error, to_fits_sip
@@ -17,9 +18,11 @@ POINTING = Pointing(201.6905864, -47.4764162, 149.75)
 
 
 @pytest.mark.parametrize("chip", [1, 2])
-def test_fits_sip_export_of_the_bundled_solution_is_exact(chip):
-    """The bundled solution (3rd-order polynomial, zero tables, linear) is SIP-representable."""
-    w = example_wcs(chip=chip)
+def test_fits_sip_export_of_a_zero_table_solution_is_exact(chip):
+    """Zero tables (e.g. the paper's printed numbers): 3rd-order polynomial and linear
+    terms are SIP-representable."""
+    sol = wfc3gwcs.bundled_solution("F606W", chip, source="paper")
+    w = build_wcs("F606W", chip, POINTING, solution=sol)
     header, max_px = to_fits_sip(w)
     assert header["CTYPE1"] == "RA---TAN-SIP"
     assert header["SIPDNERR"] == max_px
@@ -120,9 +123,16 @@ def test_sip_export_of_a_wcs_read_back_from_asdf(tmp_path):
     """No Python-side metadata needed: the scale is read from the transforms."""
     import wfc3gwcs
 
-    w = example_wcs(chip=1)
+    sol = wfc3gwcs.bundled_solution("F606W", 1, source="paper")
+    w = build_wcs("F606W", 1, POINTING, solution=sol)
     path = wfc3gwcs.save(w, tmp_path / "w.asdf")
     loaded = wfc3gwcs.load(path)
     assert not hasattr(loaded, "wfc3gwcs_meta")
     header, max_px = to_fits_sip(loaded)
     assert max_px < 1e-5 and header["SIPDNERR"] == max_px
+
+
+def test_fits_sip_export_of_the_released_solution_is_off_by_its_tables():
+    """SIP cannot carry the look-up tables: the error is the tables' size (<= 0.21 px)."""
+    header, max_px = to_fits_sip(example_wcs(chip=1))
+    assert 0.01 < max_px < 0.25 and header["SIPDNERR"] == max_px

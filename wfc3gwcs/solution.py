@@ -11,8 +11,8 @@ convention (centre of pixel (1, 1) at (0.5, 0.5)).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 import json
+from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
 from typing import Any, Literal

@@ -30,7 +30,6 @@ Two normalisations are offered (``units``):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np

@@ -41,6 +41,7 @@ plate scales in arcsec/px, conformal m00 m01 m10 m11 t0 t1). ``s``: :func:`sky_p
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -330,7 +331,7 @@ def _slow_poly_inverse(p, xc, yc, tol, max_iter):
         v -= sy
         if not (math.isfinite(sx) and math.isfinite(sy)):
             return u, v, False
-        if abs(sx) < tol and abs(sy) < tol or NEWTON_CURVATURE * (sx * sx + sy * sy) < tol:
+        if (abs(sx) < tol and abs(sy) < tol) or NEWTON_CURVATURE * (sx * sx + sy * sy) < tol:
             return u, v, True
     return u, v, False
 
@@ -593,6 +594,5 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
     if parts < 2 or n < THREAD_MIN:
         return int(call(0, n))
     bounds = np.linspace(0, n, parts + 1).astype(int)
-    futures = [_pool().submit(call, int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:],
-                                                                     strict=True)]
+    futures = [_pool().submit(call, int(a), int(b)) for a, b in itertools.pairwise(bounds)]
     return int(sum(f.result() for f in futures))

@@ -25,8 +25,14 @@ from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import LithographicTable
 from ..models.polynomial import PolynomialParts, polynomial_parts
 
-__all__ = ["ForwardLayout", "InverseLayout", "forward_layout", "inverse_layout", "stages",
-           "rebuild"]
+__all__ = [
+    "ForwardLayout",
+    "InverseLayout",
+    "forward_layout",
+    "inverse_layout",
+    "rebuild",
+    "stages",
+]
 
 
 def stages(model: Model, op: str = "|") -> list[Model]:

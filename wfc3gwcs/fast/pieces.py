@@ -16,14 +16,14 @@ from . import kernels
 
 __all__ = [
     "EDGE_SLACK",
-    "chain_jacobian",
-    "flat_pair",
     "IDENTITY_AFFINE",
     "ZONE_SLACK",
+    "chain_jacobian",
+    "flat_pair",
     "forward_params",
+    "inverse_affines",
     "invert_polynomial",
     "invert_table",
-    "inverse_affines",
     "polynomial_params",
     "readonly",
     "table_values",
@@ -135,7 +135,8 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     reach = 1.5 * table.reach + 1e-9
     kernels.run(kernels.inverse,
                 (inverse_affines(_ZERO_P), _ZERO_P, table.grid.kernel_arrays,
-                 readonly(table.table_x), readonly(table.table_y), not table.is_zero, reach, _NO_T, _NO_S, _NO_BOX, 0),
+                 readonly(table.table_x), readonly(table.table_y), not table.is_zero, reach,
+                 _NO_T, _NO_S, _NO_BOX, 0),
                 (u, v), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
@@ -173,7 +174,7 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     out_x, out_y = np.empty_like(x), np.empty_like(y)
     jac = np.empty((4, x.size))
     bad = kernels.run(kernels.forward,
-                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table, _NO_T, _NO_S,
-                       _NO_BOX, kernels.FORWARD_JACOBIAN), (x, y), (out_x, out_y),
-                      (np.nan,), jac=jac)
+                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y),
+                       use_table, _NO_T, _NO_S, _NO_BOX, kernels.FORWARD_JACOBIAN),
+                      (x, y), (out_x, out_y), (np.nan,), jac=jac)
     return tuple(j.reshape(shape) for j in jac), bad

@@ -32,8 +32,8 @@ __all__ = [
 
 #: Components :func:`plot_distortion` can draw.
 COMPONENTS: dict[str, str] = {
-    "correction": "polynomial + look-up table (corrected minus raw position)",
-    "polynomial": "3rd-order polynomial (Sect. 2)",
+    "correction": "look-up table + polynomial (corrected minus raw position)",
+    "polynomial": "3rd-order polynomial (Sect. 2) at the table-corrected position",
     "nonlinear": "polynomial + table minus its best-fitting linear part",
     "table": "lithographic look-up table (Sect. 3)",
 }
@@ -110,13 +110,15 @@ def component_vectors(filter: str, chip: int, component: str = "correction", *,
     x, y = np.meshgrid(xs, ys)
     poly = normalised_polynomial(sol.a, sol.b)
     table = LithographicTable(sol.table_x, sol.table_y, chip=sol.chip)
+    # The released routine's order: the table at the raw position, then the polynomial at
+    # the table-corrected position, so the two components sum to the correction.
+    tx, ty = table(x, y)
+    px, py = poly(x + tx, y + ty)
     if component == "polynomial":
-        dx, dy = poly(x, y)
+        dx, dy = px, py
     elif component == "table":
-        dx, dy = table(x, y)
+        dx, dy = tx, ty
     else:
-        px, py = poly(x, y)
-        tx, ty = table(x, y)
         dx, dy = px + tx, py + ty
         if component == "nonlinear":
             design = np.column_stack([np.ones(x.size), x.ravel(), y.ravel()])
@@ -130,7 +132,7 @@ def draw_lithographic_lines(ax: Axes, chip: int, *, cells: bool = False, color: 
                             **kwargs) -> None:
     """Draw the lithographic lines of ``chip`` (Sect. 3) on ``ax`` (paper convention).
 
-    Solid lines at ``x = 2048.5 +/- 675 k`` and at ``y = 911`` (chip 1) or ``1140`` (chip 2);
+    Solid lines at ``x = 23.5 + 675 k`` and at ``y = 911`` (chip 1) or ``1140`` (chip 2);
     with ``cells`` also the look-up-table cell boundaries, dotted.
     """
     grid = LithographicGrid.for_chip(normalize_chip(chip))
@@ -211,7 +213,7 @@ def plot_distortion(filter: str = "F606W", chip: int | Sequence[int] = (1, 2),
                      fontsize=9, loc="right")
     note = ""
     if component == "table" and vmax == 0:
-        note = " (bundled tables are zero: the paper does not publish them)"
+        note = " (zero tables: e.g. the paper's printed numbers)"
     fig.suptitle(f"{filter} {COMPONENTS[component]}, arrows x {magnification:g}{note}",
                  fontsize=10)
     return fig
@@ -231,7 +233,7 @@ def plot_table(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *,
     Axes are raw detector pixels in the paper's convention; each cell is coloured with the
     value of its grid point (dots), in pixels.
 
-    ``solutions`` (``{chip: Solution}``) replaces the bundled, all-zero tables. The colour
+    ``solutions`` (``{chip: Solution}``) replaces the bundled (released) tables. The colour
     scale is symmetric, ``+/- vmax`` pixels (default: the largest absolute value).
 
     Returns
@@ -262,7 +264,9 @@ def plot_table(filter: str = "F606W", chip: int | Sequence[int] = (1, 2), *,
             _chip_axes(ax, c, label=name == "x")
             origin = sols[c].table_origin
             if origin == "zero":
-                origin = "zero: the paper does not publish the values"
+                origin = "zero: the paper does not print the values"
+            elif origin == "released":
+                origin = "released routine"
             ax.set_title(f"{filter} chip[{c}] table {name} ({origin})", fontsize=9)
     fig.colorbar(mesh, ax=axes, shrink=0.8, label="correction (pixels)")
     return fig

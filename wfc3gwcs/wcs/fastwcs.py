@@ -73,7 +73,7 @@ class _Plan:
         if (len(sky) != 3 or not isinstance(sky[1], Pix2Sky_TAN)
                 or not isinstance(sky[2], RotateNative2Celestial)):
             raise KeyError("tangent -> world is not Scale & Scale | TAN | rotation")
-        self.sky = ParameterValues(_parameter_objects(_pair_of(sky[0], Scale) + [sky[2]]))
+        self.sky = ParameterValues(_parameter_objects([*_pair_of(sky[0], Scale), sky[2]]))
         self._sky_cache = None
         self._p_cache = None
         self._t_cache = None
