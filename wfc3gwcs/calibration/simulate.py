@@ -5,7 +5,8 @@ roll angles; each exposure has its own pointing, roll jitter and scale ("breathi
 chips are simulated, chip[2] placed above chip[1] with the truth's chip[2]-to-chip[1] linear
 terms (which leave the ~35-px gap). True meta-frame positions are mapped to raw pixels with
 the *exact* inverse of the truth distortion (the inverse of
-:func:`~wfc3gwcs.distortion.correction_model`), then magnitude-dependent noise and a few per cent of outliers are added.
+:func:`~wfc3gwcs.distortion.correction_model`), then magnitude-dependent noise and a few per
+cent of outliers are added.
 
 Everything is deterministic for a given :attr:`SimulationConfig.seed`. The output catalogs are
 the input format of :func:`wfc3gwcs.calibration.self_calibrate`: one astropy ``Table`` per
