@@ -135,8 +135,9 @@ lookup_tables:
   values_published: false
   note: >-
     The paper describes the geometry of the look-up tables but does not print their
-    values (they live in the authors' FORTRAN routine and image files). The bundled
-    solution therefore carries zero tables; see wfc3gwcs.Solution.table_origin.
+    values (they live in the authors' FORTRAN routine and image files). The paper-as-
+    printed solution (bundled_solution(..., source="paper")) therefore carries zero
+    tables; the released routine's tables are in bellini2011_released.json.
   x_lines: [23.5, 698.5, 1373.5, 2048.5, 2723.5, 3398.5, 4073.5]
   y_line: {chip1: 911.0, chip2: 1140.0}
   detector_size: [4096, 2051]
