@@ -26,7 +26,8 @@ from astropy.wcs import FITSFixedWarning
 from gwcs import WCS
 
 from ..distortion import distortion_model
-from ..solution import FILTERS
+from ..solution import FILTERS, Solution
+from ..solutions import SolutionLike, solution_for
 from .fit import PointingFit, fit_pointing
 from .pipeline import build_wcs
 from .pointing import REFERENCE_META, Pointing
@@ -311,6 +312,17 @@ def chip_grid(chip: ChipHeader, step: int) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
+def chip_solution(chip: ChipHeader, solution: SolutionLike = None) -> Solution | None:
+    """Return the solution of ``solution=`` for ``chip`` (None: the bundled one).
+
+    Raises :class:`~wfc3gwcs.solutions.SolutionMismatchError` naming the extension, its
+    filter and chip when the solution is for another filter or lacks that chip.
+    """
+    return solution_for(solution, chip.filter, chip.chip,
+                        what=f"extension {chip.label!r} (FILTER {chip.header_filter},"
+                             f" CCDCHIP {chip.ccdchip})")
+
+
 def _chip_meta(chip: ChipHeader, x, y, solution=None):
     model = distortion_model(chip.filter, chip.chip, solution=solution, bounds_error=False)
     return model(x - chip.ltv[0], y - chip.ltv[1])
@@ -319,7 +331,8 @@ def _chip_meta(chip: ChipHeader, x, y, solution=None):
 def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
                           exts: list[ExtSpec] | None = None, *, fix_scale: bool = False,
                           step: int = FIT_STEP, reference: tuple[float, float] = REFERENCE_META,
-                          filter: str | None = None, use_nearest_filter: bool = False
+                          filter: str | None = None, use_nearest_filter: bool = False,
+                          solution: SolutionLike = None
                           ) -> tuple[PointingFit, list[ChipHeader]]:
     """Fit one pointing to the header WCSs of the SCI extensions of an exposure, jointly.
 
@@ -337,6 +350,8 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
         Meta reference point (paper convention) whose sky position is the tangent point.
     filter, use_nearest_filter
         See :func:`read_chip_header`.
+    solution : Solution, mapping {chip: Solution} or ASDF path, optional
+        Your own solution instead of the bundled one (see :mod:`wfc3gwcs.solutions`).
 
     Returns
     -------
@@ -353,7 +368,7 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
         metas, skies = [], []
         for c in chips:
             x, y = chip_grid(c, step)
-            metas.append(_chip_meta(c, x, y))
+            metas.append(_chip_meta(c, x, y, chip_solution(c, solution)))
             ra, dec = _header_wcs(hdulist, c.ext).all_pix2world(x, y, 0)
             skies.append((ra, dec))
     finally:
@@ -391,15 +406,35 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
                       step: int = FIT_STEP,
                       reference: tuple[float, float] = REFERENCE_META,
                       filter: str | None = None, use_nearest_filter: bool = False,
-                      pointing: Pointing | None = None) -> ExposureWCS:
-    """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure.
+                      pointing: Pointing | None = None, solution: SolutionLike = None,
+                      progress: bool | None = None):
+    """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure (or of many).
+
+    Given a list of files or a glob pattern (``"data/*_flc.fits"``) instead of one file,
+    returns a :class:`~wfc3gwcs.wcs.batch.BatchResult`: one entry per file, in order, each
+    with its :class:`ExposureWCS` or the error that stopped it (the other files go on); a
+    progress line goes to stderr on long runs (``progress``: True/False forces it on/off).
 
     One pointing is fitted jointly to all SCI extensions (see :func:`fit_exposure_pointing`)
     unless ``pointing`` is given, in which case the fit is still computed for the report but
     ``pointing`` is used. Each WCS carries ``wcs.wfc3gwcs_meta["pointing_fit"]`` (the report
     as a dict) and ``wcs.wfc3gwcs_meta["header"]`` (what was read from its extension). The
-    fit is logged on the ``wfc3gwcs.wcs`` logger.
+    fit is logged on the ``wfc3gwcs.wcs`` logger. ``solution`` (a Solution, a mapping
+    ``{1: Solution, 2: Solution}``, or an ASDF file saved by :func:`wfc3gwcs.save`) replaces
+    the bundled solution for both the fit and the WCSs; a solution for another filter or
+    chip than the header's is refused with a message naming both.
     """
+    from ..solutions import solutions_by_chip
+    from .batch import is_many, run_batch
+
+    solution = solutions_by_chip(solution)  # read an ASDF file once, check consistency
+    if is_many(path_or_hdulist):
+        return run_batch(
+            lambda item: wcs_from_exposure(item, fix_scale=fix_scale, step=step,
+                                           reference=reference, filter=filter,
+                                           use_nearest_filter=use_nearest_filter,
+                                           pointing=pointing, solution=solution),
+            path_or_hdulist, progress=progress, what="wcs_from_exposure")
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
         source = os.fspath(path_or_hdulist)
@@ -407,7 +442,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
         source = path_or_hdulist.filename()
     fit, chips = fit_exposure_pointing(path_or_hdulist, fix_scale=fix_scale, step=step,
                                        reference=reference, filter=filter,
-                                       use_nearest_filter=use_nearest_filter)
+                                       use_nearest_filter=use_nearest_filter,
+                                       solution=solution)
     use = fit.pointing if pointing is None else pointing
     out, notes = {}, []
     for c in chips:
@@ -415,7 +451,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
             notes.append(f"{c.label}: data are {c.data_shape[0]} x {c.data_shape[1]} but the"
                          f" image geometry (SIZAXIS2 x SIZAXIS1) is {c.shape[0]} x"
                          f" {c.shape[1]}; the WCS covers the latter")
-        w = build_wcs(c.filter, c.chip, use, shape=c.shape, ltv=c.ltv)
+        w = build_wcs(c.filter, c.chip, use, shape=c.shape, ltv=c.ltv,
+                      solution=chip_solution(c, solution))
         w.wfc3gwcs_meta["pointing_fit"] = fit.as_dict()
         w.wfc3gwcs_meta["header"] = c.as_dict()
         w.wfc3gwcs_meta["source"] = source
@@ -438,7 +475,7 @@ def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
         The SCI extension, e.g. ``("SCI", 1)`` (chip[1], CCDCHIP=2) or ``"SCI,2"``.
     **kwargs
         Passed to :func:`wcs_from_exposure` (``fix_scale``, ``step``, ``reference``,
-        ``filter``, ``use_nearest_filter``, ``pointing``).
+        ``filter``, ``use_nearest_filter``, ``pointing``, ``solution``).
 
     Returns
     -------
@@ -447,21 +484,35 @@ def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
         own pixels, LTV handled inside). The pointing is fitted jointly to every SCI
         extension of the file, so the WCSs of both chips share one tangent point.
     """
-    exposure = wcs_from_exposure(path_or_hdulist, **kwargs)
     hdulist, close = _open(path_or_hdulist)
     try:
-        key = _ext_key(ext)
-        header = hdulist[key].header
-        label = f"{str(header.get('EXTNAME', 'SCI')).strip().upper()},{header.get('EXTVER', 1)}"
-    except (KeyError, IndexError) as exc:
-        raise HeaderError(f"extension {ext!r} not found") from exc
+        label = _sci_label(hdulist, ext)
     finally:
         if close:
             hdulist.close()
-    if label not in exposure.wcs:
-        raise HeaderError(f"extension {ext!r} ({label}) is not a SCI extension; SCI"
-                          f" extensions present: {sorted(exposure.wcs)}")
+    exposure = wcs_from_exposure(path_or_hdulist, **kwargs)
     return exposure.wcs[label]
+
+
+def _present(hdulist: fits.HDUList) -> str:
+    return ", ".join(f"{i}: {h.name},{h.ver}" if h.name not in ("", "PRIMARY") else
+                     f"{i}: {h.name or '(no name)'}" for i, h in enumerate(hdulist))
+
+
+def _sci_label(hdulist: fits.HDUList, ext: ExtSpec) -> str:
+    """Return ``"SCI,n"`` of extension ``ext``, or raise naming the extensions present."""
+    sci = ", ".join(f"'{n},{v}'" for n, v in sci_extensions(hdulist))
+    try:
+        header = hdulist[_ext_key(ext)].header
+    except (KeyError, IndexError, ValueError) as exc:
+        raise HeaderError(f"extension {ext!r} not found; SCI extensions present: {sci}"
+                          f" (all extensions: {_present(hdulist)}); give e.g. ext='SCI,2'"
+                          " or ext=('SCI', 2)") from exc
+    label = f"{str(header.get('EXTNAME', '')).strip().upper()},{header.get('EXTVER', 1)}"
+    if not label.startswith("SCI,"):
+        raise HeaderError(f"extension {ext!r} ({label}) is not a SCI extension; SCI"
+                          f" extensions present: {sci}")
+    return label
 
 
 def header_agreement(wcs: WCS, path_or_hdulist: PathOrHDUList, ext: ExtSpec, *, step: int = 16
