@@ -15,6 +15,8 @@ from .distortion import distortion_model, solution_model
 from .models import CorrectionInverse, LithographicGrid, LithographicTable, fit_table
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
 from .wcs import Pointing, PointingFit, build_wcs, fit_pointing, wcs_from_exposure, wcs_from_fits
+from .wcs.export import to_fits_sip
+from .wcs.update import fits_wcs_extensions, update_fits
 
 try:
     __version__ = version("wfc3gwcs")
@@ -42,12 +44,15 @@ __all__ = [
     "export_gc_images",
     "fit_pointing",
     "fit_table",
+    "fits_wcs_extensions",
     "import_gc_images",
     "load",
     "pixel_area_map",
     "save",
     "self_calibrate",
     "solution_model",
+    "to_fits_sip",
+    "update_fits",
     "wcs_from_exposure",
     "wcs_from_fits",
 ]

@@ -31,7 +31,12 @@ def _is_pattern(item: Any) -> bool:
 
 
 def is_many(inputs: Any) -> bool:
-    """True for a list/tuple of inputs or a glob pattern (a str with ``*``, ``?`` or ``[``)."""
+    """True for a list/tuple of inputs or a glob pattern (a str with ``*``, ``?`` or ``[``).
+
+    An open :class:`~astropy.io.fits.HDUList` (itself a list) is one input.
+    """
+    if isinstance(inputs, fits.HDUList):
+        return False
     if isinstance(inputs, (list, tuple)):
         return True
     return _is_pattern(inputs)

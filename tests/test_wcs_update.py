@@ -1,0 +1,166 @@
+"""update_fits: the pipeline WCS written back as TAN-SIP + look-up tables, read by astropy.wcs.
+
+Checked as a user of the written file would: plain ``astropy.wcs.WCS(header, hdulist)`` of
+the file on disk against our gwcs (``wcs_from_exposure``) on a dense grid that does not sit
+on the table nodes, both chips of the real ibc301qrq header, with the bundled solution and
+with solutions carrying look-up tables that jump at the lithographic lines. Tolerances are
+the targets (rms 0.002 px; max 0.01 px beyond 1 px of a line), not measured numbers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from astropy.coordinates import SkyCoord
+from astropy.io import fits
+from astropy.wcs import WCS
+
+import wfc3gwcs
+from wfc3gwcs.examples import example_solution_with_tables
+from wfc3gwcs.wcs import wcs_from_exposure
+from wfc3gwcs.wcs.lookup import lithographic_lines
+
+DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
+RMS_TARGET, MAX_TARGET, MARGIN = 0.002, 0.01, 1.0
+
+
+def _tables(amplitude: float = 0.02):
+    return {c: example_solution_with_tables("F606W", c, seed=10 + c, amplitude=amplitude)
+            for c in (1, 2)}
+
+
+def _errors(gw, w: WCS, chip: int, step: float = 2.71):
+    """Error (px) of ``w`` vs ``gw`` on a grid every ``step`` px, and the near-line mask."""
+    nx, ny = gw.pixel_shape
+    x, y = np.meshgrid(np.arange(-0.41, nx - 0.5, step), np.arange(-0.33, ny - 0.5, step))
+    ra, dec = gw(x, y)
+    ra_f, dec_f = w.all_pix2world(x, y, 0)
+    sep = SkyCoord(ra, dec, unit="deg").separation(SkyCoord(ra_f, dec_f, unit="deg"))
+    scale = gw.wfc3gwcs_meta["pointing"]["vafactor"] * wfc3gwcs.conventions.PLATE_SCALE_MAS
+    px = sep.to_value("mas") / (scale * gw.wfc3gwcs_meta["pointing"]["scale_ratio"])
+    xl, yl = lithographic_lines(chip)
+    near = np.zeros(x.shape, dtype=bool)
+    for v in xl:
+        near |= np.abs(x - v) <= MARGIN
+    for v in yl:
+        near |= np.abs(y - v) <= MARGIN
+    return px, near
+
+
+@pytest.fixture(scope="module", params=["bundled", "tables"])
+def written(request, tmp_path_factory):
+    solution = None if request.param == "bundled" else _tables()
+    d = tmp_path_factory.mktemp(request.param)
+    src = d / "ibc301qrq_flc.fits.gz"
+    src.write_bytes(DATA.read_bytes())
+    before = hashlib.sha256(src.read_bytes()).hexdigest()
+    dst = d / "out_flc.fits"
+    result = wfc3gwcs.update_fits(src, dst, solution=solution, wcsname="TEST-WCS")
+    return {"src": src, "dst": dst, "before": before, "result": result,
+            "solution": solution, "exposure": wcs_from_exposure(DATA, solution=solution)}
+
+
+@pytest.mark.parametrize("label", ["SCI,1", "SCI,2"])
+def test_written_file_read_by_astropy_meets_the_targets(written, label):
+    exposure = written["exposure"]
+    with fits.open(written["dst"]) as hl:
+        w = WCS(hl[label.split(",")[0], int(label[-1])].header, hl)
+    chip = exposure.chips[label].chip
+    px, near = _errors(exposure.wcs[label], w, chip)
+    assert np.sqrt(np.mean(px**2)) <= RMS_TARGET
+    assert px[~near].max() <= MAX_TARGET
+    if written["solution"] is not None:  # the tables survive: SIP alone would not do
+        assert w.cpdis1 is not None and w.cpdis2 is not None and w.det2im1 is not None
+        sip_only = WCS(w.to_header(relax=True))
+        px_sip, _ = _errors(exposure.wcs[label], sip_only, chip, step=17.3)
+        assert px_sip.max() > 5 * MAX_TARGET
+    # the recorded figures are those of the written file (recomputed here on another grid)
+    with fits.open(written["dst"]) as hl:
+        h = hl[label.split(",")[0], int(label[-1])].header
+    assert h["WCSDRMS"] <= RMS_TARGET and h["WCSDMAX"] <= MAX_TARGET
+    assert abs(h["WCSDRMS"] - np.sqrt(np.mean(px**2))) <= 0.5 * h["WCSDRMS"] + 1e-6
+
+
+def test_jumps_survive_across_a_line():
+    """Straddling a vertical line, the written WCS jumps with the solution (both sides)."""
+    sol = _tables(amplitude=0.05)
+    result = wfc3gwcs.fits_wcs_extensions(DATA, solution=sol)
+    with fits.open(DATA) as hl:
+        out = result.apply(hl)
+    gw = result.exposure.wcs["SCI,1"]
+    w = WCS(out["SCI", 1].header, out)
+    xl = lithographic_lines(1)[0][3]
+    y = np.linspace(50, 2000, 40)
+    for dx in (-1.5, 1.5):
+        px, _ = _errors_at(gw, w, np.full_like(y, xl + dx), y)
+        assert px.max() <= MAX_TARGET
+    jump_true = _sky_step(gw, xl, y)
+    jump_fits = _sky_step(lambda a, b: w.all_pix2world(a, b, 0), xl, y)
+    assert np.max(np.abs(jump_true)) > 5 * MAX_TARGET  # a real jump is being tested
+    assert np.max(np.abs(jump_true - jump_fits)) <= 2 * MAX_TARGET
+
+
+def _errors_at(gw, w, x, y):
+    ra, dec = gw(x, y)
+    ra_f, dec_f = w.all_pix2world(x, y, 0)
+    sep = SkyCoord(ra, dec, unit="deg").separation(SkyCoord(ra_f, dec_f, unit="deg"))
+    return sep.to_value("mas") / wfc3gwcs.conventions.PLATE_SCALE_MAS, None
+
+
+def _sky_step(f, xl, y):
+    """Sky offset (px, along RA*cos(dec)) between x = xl + 1.5 and xl - 1.5, minus 3 px."""
+    ra1, dec1 = f(np.full_like(y, xl - 1.5), y)
+    ra2, dec2 = f(np.full_like(y, xl + 1.5), y)
+    a, b = SkyCoord(ra1, dec1, unit="deg"), SkyCoord(ra2, dec2, unit="deg")
+    return a.separation(b).to_value("mas") / wfc3gwcs.conventions.PLATE_SCALE_MAS - 3.0
+
+
+def test_previous_wcs_is_the_next_free_alternate(written):
+    with fits.open(DATA) as src, fits.open(written["dst"]) as out:
+        for v in (1, 2):
+            old, new = src["SCI", v].header, out["SCI", v].header
+            key = written["result"].alternates[f"SCI,{v}"]
+            assert f"WCSNAME{key}" not in old and "WCSNAMEA" in old  # a fresh letter
+            assert new[f"WCSNAME{key}"] == old["WCSNAME"]
+            assert new["WCSNAME"] == "TEST-WCS"
+            for k in ("CRVAL1", "CRVAL2", "CRPIX1", "CD1_1", "CD2_2", "CTYPE1", "A_2_0"):
+                assert new[k + key] == old[k]
+            for k in "OABC":  # alternates already there are kept
+                assert new[f"WCSNAME{k}"] == old[f"WCSNAME{k}"]
+            alt = WCS(new, out, key=key)
+            np.testing.assert_array_equal(alt.wcs.crval, WCS(old, src).wcs.crval)
+
+
+def test_source_unchanged_and_s_region(written):
+    assert hashlib.sha256(written["src"].read_bytes()).hexdigest() == written["before"]
+    with fits.open(written["dst"]) as out:
+        for label, gw in written["exposure"].wcs.items():
+            region = out["SCI", int(label[-1])].header["S_REGION"].split()
+            assert region[:2] == ["POLYGON", "ICRS"]
+            corners = np.array(region[2:], dtype=float).reshape(-1, 2)
+            np.testing.assert_allclose(corners, gw.footprint(), atol=1e-7)
+
+
+def test_refuses_to_overwrite_and_leaves_no_partial_file(tmp_path):
+    dst = tmp_path / "out.fits"
+    dst.write_bytes(b"keep me")
+    with pytest.raises(FileExistsError, match="overwrite"):
+        wfc3gwcs.update_fits(DATA, dst)
+    assert dst.read_bytes() == b"keep me"
+    broken = tmp_path / "broken.fits"
+    with fits.open(DATA) as hl:
+        copy = fits.HDUList([h.copy() for h in hl])
+    copy["SCI", 2].header["CCDCHIP"] = 7
+    copy.writeto(broken)
+    with pytest.raises(ValueError, match="CCDCHIP"):
+        wfc3gwcs.update_fits(broken, tmp_path / "never.fits")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.fits", "out.fits"]
+
+
+def test_solution_for_another_filter_is_refused(tmp_path):
+    sol = example_solution_with_tables("F814W", 1)
+    with pytest.raises(ValueError, match=r"F606W.*F814W"):
+        wfc3gwcs.update_fits(DATA, tmp_path / "o.fits", solution=sol)
