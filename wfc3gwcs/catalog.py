@@ -21,11 +21,12 @@ from .conventions import to_paper_offset
 from .distortion import distortion_model
 from .fast.fused import is_dask, lazy_pair
 from .solution import normalize_chip, normalize_filter
+from .solutions import solution_for
 
 __all__ = ["correct", "correct_catalog", "correct_frame"]
 
 
-def correct(x, y, *, filter: str, chip: int, origin: str | int = "0"):
+def correct(x, y, *, filter: str, chip: int, origin: str | int = "0", solution=None):
     """Return meta-frame ``(X, Y)`` (paper convention) of raw positions ``(x, y)``.
 
     Parameters
@@ -39,6 +40,9 @@ def correct(x, y, *, filter: str, chip: int, origin: str | int = "0"):
     origin : {"0", "1", "paper"}
         Pixel convention of ``x, y``: ``"0"`` astropy (centre of first pixel at 0,
         default), ``"1"`` FITS, ``"paper"`` Bellini et al. (at 0.5).
+    solution : Solution, mapping {chip: Solution} or ASDF path, optional
+        Your own solution instead of the bundled one (see :mod:`wfc3gwcs.solutions`);
+        refused if it is for another filter or lacks ``chip``.
 
     Returns
     -------
@@ -47,23 +51,24 @@ def correct(x, y, *, filter: str, chip: int, origin: str | int = "0"):
         positions raise ``ValueError`` (numpy) or give NaN (dask, evaluated per chunk).
     """
     shift = to_paper_offset(origin) - to_paper_offset("0")
+    sol = solution_for(solution, filter, chip, what="the positions")
     if is_dask(x) or is_dask(y):
-        model = distortion_model(filter, chip, bounds_error=False)
+        model = distortion_model(filter, chip, solution=sol, bounds_error=False)
         return lazy_pair(lambda a, b: model(a + shift, b + shift), x, y)
-    model = distortion_model(filter, chip)
+    model = distortion_model(filter, chip, solution=sol)
     return model(np.asarray(x, dtype=float) + shift, np.asarray(y, dtype=float) + shift)
 
 
 def correct_frame(frame, *, origin: str | int = "0", wcs: Mapping[Any, Any] | None = None,
                   filter: str | None = None, x: str = "x", y: str = "y",
-                  chip: str = "chip", filter_column: str = "filter"):
+                  chip: str = "chip", filter_column: str = "filter", solution=None):
     """Return a pandas DataFrame with meta columns ``X, Y`` (and ``ra, dec``) added.
 
     Rows are grouped by chip and filter; positions use ``origin`` (see :func:`correct`);
     off-chip rows get NaN. ``wcs`` maps a chip (1 or 2) to a WCS whose detector frame takes
     the same positions in astropy pixels (e.g. ``ExposureWCS.wcs`` values keyed by chip):
     ``ra, dec`` (ICRS degrees) are added from it. ``filter`` overrides a missing filter
-    column.
+    column. ``solution`` replaces the bundled solution (see :func:`correct`).
     """
     out = frame.copy()
     n = len(out)
@@ -83,7 +88,9 @@ def correct_frame(frame, *, origin: str | int = "0", wcs: Mapping[Any, Any] | No
         canonical = normalize_filter(name)
         for c in np.unique(chips):
             sel = (filters == name) & (chips == c)
-            model = distortion_model(canonical, normalize_chip(int(c)), bounds_error=False)
+            sol = solution_for(solution, canonical, int(c), what=f"rows of chip {int(c)}")
+            model = distortion_model(canonical, normalize_chip(int(c)), solution=sol,
+                                     bounds_error=False)
             X[sel], Y[sel] = model(xs[sel], ys[sel])
             if wcs is not None:
                 if int(c) not in wcs:
@@ -97,7 +104,7 @@ def correct_frame(frame, *, origin: str | int = "0", wcs: Mapping[Any, Any] | No
 
 def correct_catalog(source, output: str | Path | None = None, *, origin: str | int = "0",
                     wcs: Mapping[Any, Any] | None = None, filter: str | None = None,
-                    compute: bool = True, **columns):
+                    compute: bool = True, solution=None, **columns):
     """Add meta (and sky) columns to a catalog larger than memory, partition by partition.
 
     Parameters
@@ -107,8 +114,9 @@ def correct_catalog(source, output: str | Path | None = None, *, origin: str | i
         (names changeable through ``columns``: ``x=, y=, chip=, filter_column=``).
     output : str or Path, optional
         Parquet directory to write. Without it the lazy dask DataFrame is returned.
-    origin, wcs, filter
-        As for :func:`correct_frame`.
+    origin, wcs, filter, solution
+        As for :func:`correct_frame` (``filter`` is used when the catalog has no filter
+        column).
     compute : bool
         With ``output``: write now (default) or return the delayed write.
 
@@ -124,8 +132,12 @@ def correct_catalog(source, output: str | Path | None = None, *, origin: str | i
     meta["X"], meta["Y"] = np.float64(0), np.float64(0)
     if wcs is not None:
         meta["ra"], meta["dec"] = np.float64(0), np.float64(0)
+    if solution is not None:
+        from .solutions import solutions_by_chip
+
+        solution = solutions_by_chip(solution)  # read an ASDF file once, not per partition
     result = frame.map_partitions(correct_frame, origin=origin, wcs=wcs, filter=filter,
-                                  meta=meta.iloc[:0], **columns)
+                                  solution=solution, meta=meta.iloc[:0], **columns)
     if output is None:
         return result
     return result.to_parquet(str(output), compute=compute, write_index=False)

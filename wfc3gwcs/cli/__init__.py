@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "plot")
+COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "update", "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -23,6 +23,7 @@ import asdf
 
 from .. import __version__
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
+from ._many import add_solution_argument, exit_code, images, load_solution, run_many, stem
 
 
 def add_parser(subparsers) -> None:
@@ -33,9 +34,14 @@ def add_parser(subparsers) -> None:
                      " (detector -> meta -> tangent -> world) and the fit report to an ASDF"
                      " file. The input is never modified."),
     )
-    p.add_argument("image", type=Path, help="WFC3/UVIS _flt.fits or _flc.fits file")
+    p.add_argument("image", nargs="+",
+                   help="WFC3/UVIS _flt.fits or _flc.fits file(s) or glob pattern(s)")
     p.add_argument("-o", "--output", type=Path,
-                   help="output ASDF file (default: IMAGE stem + '_gwcs.asdf')")
+                   help="output ASDF file (one image only; default: IMAGE stem +"
+                        " '_gwcs.asdf')")
+    p.add_argument("--output-dir", type=Path,
+                   help="directory for the outputs (default: next to each input)")
+    add_solution_argument(p)
     p.add_argument("--fix-scale", action="store_true",
                    help="hold the scale at 39.773 mas/pixel x VAFACTOR (default: fit it)")
     p.add_argument("--step", type=int, default=FIT_STEP,
@@ -44,17 +50,14 @@ def add_parser(subparsers) -> None:
     p.add_argument("--nearest-filter", action="store_true",
                    help="if FILTER has no solution, use the nearest filter in wavelength")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress line on stderr (default: on a terminal with 5+ images)")
     p.set_defaults(func=run)
 
 
 def default_output(image: Path) -> Path:
     """Return ``IMAGE_gwcs.asdf`` next to ``image`` (``.fits``/``.fits.gz`` stripped)."""
-    name = image.name
-    for suffix in (".fits.gz", ".fits", ".fit", ".fz"):
-        if name.lower().endswith(suffix):
-            name = name[: -len(suffix)]
-            break
-    return image.with_name(f"{name}_gwcs.asdf")
+    return image.with_name(f"{stem(image)}_gwcs.asdf")
 
 
 def write_tree(tree: dict, path: Path, *, overwrite: bool = False) -> Path:
@@ -79,14 +82,26 @@ def write_tree(tree: dict, path: Path, *, overwrite: bool = False) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    image: Path = args.image
+    paths = images(args)
+    solution = load_solution(args)
+    if args.output_dir is not None and not args.output_dir.is_dir():
+        raise FileNotFoundError(f"--output-dir {args.output_dir}: no such directory")
+    return exit_code(run_many("attach", lambda image: attach_one(image, args, solution),
+                              paths, args.progress))
+
+
+def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
+    """Attach one image: write its ASDF file and print the fit; return the output path."""
     if not image.is_file():
         raise FileNotFoundError(f"no such file: {image}")
     output = args.output or default_output(image)
+    if args.output_dir is not None and args.output is None:
+        output = args.output_dir / output.name
     if output.resolve() == image.resolve():
         raise ValueError("the output must not be the input image")
     exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
-                                 filter=args.filter, use_nearest_filter=args.nearest_filter)
+                                 filter=args.filter, use_nearest_filter=args.nearest_filter,
+                                 solution=solution)
     tree = {
         "wcs": exposure.wcs,
         "pointing_fit": exposure.fit.as_dict(),
@@ -95,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
         "notes": exposure.notes,
         "wfc3gwcs_version": __version__,
     }
+    if solution is not None:
+        tree["solution_used"] = {str(c): s for c, s in solution.items()}
     write_tree(tree, output, overwrite=args.overwrite)
     print(f"wfc3gwcs attach: {image.name}: {len(exposure.wcs)} chip(s)"
           f" ({', '.join(exposure.wcs)}), one pointing for all")
@@ -104,4 +121,4 @@ def run(args: argparse.Namespace) -> int:
     for note in exposure.notes:
         print(f"note: {note}")
     print(f"wrote {output}")
-    return 0
+    return output

@@ -11,6 +11,8 @@ from astropy.table import Table
 from ..conventions import ORIGINS, to_paper_offset
 from ..distortion import distortion_model
 from ..solution import FILTERS
+from ..solutions import solution_for
+from ._many import add_solution_argument, load_solution
 
 
 def add_parser(subparsers) -> None:
@@ -35,6 +37,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("-o", "--output", type=Path,
                    help="output table (default: INPUT stem + '_meta' + suffix)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    add_solution_argument(p)
     p.set_defaults(func=run)
 
 
@@ -67,10 +70,13 @@ def run(args: argparse.Namespace) -> int:
     x = np.asarray(table[args.x_column], dtype=float) + shift
     y = np.asarray(table[args.y_column], dtype=float) + shift
     X, Y = np.full(len(table), np.nan), np.full(len(table), np.nan)
+    solution = load_solution(args)
     for chip in (1, 2):
         sel = chips == chip
         if sel.any():
-            X[sel], Y[sel] = distortion_model(args.filter, chip)(x[sel], y[sel])
+            sol = solution_for(solution, args.filter, chip,
+                               what=f"--filter {args.filter.upper()} chip {chip}")
+            X[sel], Y[sel] = distortion_model(args.filter, chip, solution=sol)(x[sel], y[sel])
     table["X"], table["Y"] = X, Y
     table["X"].description = "meta-frame x, Bellini et al. (2011), paper convention"
     table["Y"].description = "meta-frame y, Bellini et al. (2011), paper convention"
