@@ -9,6 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .asdf.files import load, save
 from .astrometry import align, crossmatch, pixel_area_map
+from .astrometry.joint import align_exposures
 from .calibration import export_gc_images, import_gc_images, self_calibrate
 from .catalog import correct, correct_catalog
 from .distortion import distortion_model, solution_model
@@ -35,6 +36,7 @@ __all__ = [
     "Solution",
     "__version__",
     "align",
+    "align_exposures",
     "build_wcs",
     "bundled_solution",
     "correct",
