@@ -109,3 +109,19 @@ def test_relative_alignment_without_reference(simulation):
             ok = np.isfinite(x0t) & np.isfinite(x0a)
             offsets.append(np.hypot(x0t - x0a, y0t - y0a)[ok])
         assert np.max(np.concatenate(offsets)) < 0.02  # pixels
+
+
+def test_report_is_the_whole_correction(simulation):
+    """The reported shift is the total one (all passes), close to the pointing error put in."""
+    truths, guesses, catalogs, gaia = simulation
+    _, reports = wfc3gwcs.align_exposures(guesses[:1], catalogs[:1], reference=gaia,
+                                          epochs=[EPOCH], fit="shift", passes=3)
+    ra_g, dec_g = guesses[0]["SCI,1"](2048.0, 1025.0)
+    ra_t, dec_t = truths[0]["SCI,1"](2048.0, 1025.0)
+    east, north = SkyCoord(ra_g, dec_g, unit="deg").spherical_offsets_to(
+        SkyCoord(ra_t, dec_t, unit="deg"))
+    p = reports[0].fit.parameters
+    # xi is east, eta north, in the tangent plane: the shift moves the guess onto the truth
+    assert abs(p["shift_xi_mas"] - east.to_value("mas")) < 20  # rotation error ~ 10 mas
+    assert abs(p["shift_eta_mas"] - north.to_value("mas")) < 20
+    assert np.hypot(p["shift_xi_mas"], p["shift_eta_mas"]) > 100

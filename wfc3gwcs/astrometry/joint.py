@@ -176,6 +176,27 @@ def _match_and_fit(wcss, stars, ref: SkyCoord, fit, sigma, search_radius, max_se
     return new, result, n
 
 
+def _params(fit: str, m: np.ndarray, d: np.ndarray) -> np.ndarray:
+    if fit == "shift":
+        return np.array(d, dtype=float)
+    if fit == "rscale":
+        return np.array([0.5 * (m[0, 0] + m[1, 1]), 0.5 * (m[1, 0] - m[0, 1]), *d])
+    return np.array([*np.ravel(m), *d])
+
+
+def _compose(first: AlignmentFit | None, then: AlignmentFit) -> AlignmentFit:
+    """The fit of two passes as one correction relative to the input WCS (``then`` after
+    ``first``); the statistics and uncertainties are those of the last pass."""
+    from .align import _derived
+
+    if first is None:
+        return then
+    m = then.matrix @ first.matrix
+    d = then.matrix @ first.shift + then.shift
+    return dataclasses.replace(then, matrix=m, shift=d,
+                               parameters=_derived(then.fit, _params(then.fit, m, d)))
+
+
 def _apply_like(wcs, result: AlignmentFit):
     from .align import _corrected_copy
 
@@ -289,8 +310,9 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
                 others = [j for j in range(len(exposures)) if j != i and (j < i or p > 0)]
                 ref = _mean_catalog([_sky(wcss[j], stars[j]) for j in others],
                                     max_separation)
-            wcss[i], fits_[i], counts[i] = _match_and_fit(
+            wcss[i], step, counts[i] = _match_and_fit(
                 wcss[i], stars[i], ref, fit, sigma, radius, max_separation)
+            fits_[i] = _compose(fits_[i], step)
     aligned = []
     for e, w in zip(exposures, wcss, strict=True):
         if isinstance(getattr(e, "wcs", None), dict):
