@@ -144,3 +144,18 @@ def test_antipode_of_the_field_is_not_mapped_onto_the_image():
     assert np.isnan(x) and np.isnan(y)
     x, y = w.world_to_pixel_values((ra + 180.0) % 360.0, -dec)
     assert np.isnan(x) and np.isnan(y)
+
+
+def test_world_axes_are_named_ra_dec_for_wcsaxes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from wfc3gwcs.examples import example_wcs
+
+    w = example_wcs()
+    assert w.world_axis_names == ("RA", "Dec")
+    ax = plt.subplot(projection=w)
+    assert (ax.coords[0].default_label, ax.coords[1].default_label) == ("RA", "Dec")
+    plt.close("all")

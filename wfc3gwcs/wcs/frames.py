@@ -41,6 +41,9 @@ def tangent_frame() -> cf.Frame2D:
 
 
 def world_frame() -> cf.CelestialFrame:
-    """Return the ``world`` frame: ICRS ``(ra, dec)`` in degrees."""
-    return cf.CelestialFrame(reference_frame=ICRS(), name="world", axes_names=("lon", "lat"),
+    """Return the ``world`` frame: ICRS ``(ra, dec)`` in degrees, axes named "RA" and "Dec".
+
+    The names are what WCSAxes writes on the axes (gwcs's default is "lon"/"lat").
+    """
+    return cf.CelestialFrame(reference_frame=ICRS(), name="world", axes_names=("RA", "Dec"),
                              unit=(u.deg, u.deg))
