@@ -9,6 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .asdf.files import load, save
 from .astrometry import align, crossmatch, pixel_area_map
+from .astrometry.joint import align_exposures
 from .calibration import export_gc_images, import_gc_images, self_calibrate
 from .catalog import correct, correct_catalog
 from .distortion import distortion_model, solution_model
@@ -21,6 +22,8 @@ from .models import (
 )
 from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
 from .wcs import Pointing, PointingFit, build_wcs, fit_pointing, wcs_from_exposure, wcs_from_fits
+from .wcs.export import to_fits_sip
+from .wcs.update import fits_wcs_extensions, update_fits
 
 try:
     __version__ = version("wfc3gwcs")
@@ -40,6 +43,7 @@ __all__ = [
     "TableInverse",
     "__version__",
     "align",
+    "align_exposures",
     "build_wcs",
     "bundled_solution",
     "correct",
@@ -49,12 +53,15 @@ __all__ = [
     "export_gc_images",
     "fit_pointing",
     "fit_table",
+    "fits_wcs_extensions",
     "import_gc_images",
     "load",
     "pixel_area_map",
     "save",
     "self_calibrate",
     "solution_model",
+    "to_fits_sip",
+    "update_fits",
     "wcs_from_exposure",
     "wcs_from_fits",
 ]
