@@ -70,7 +70,7 @@ def test_written_file_read_by_astropy_meets_the_targets(written, label):
         w = WCS(hl[label.split(",")[0], int(label[-1])].header, hl)
     chip = exposure.chips[label].chip
     px, near = _errors(exposure.wcs[label], w, chip)
-    assert np.sqrt(np.mean(px**2)) <= RMS_TARGET
+    assert np.sqrt(np.mean(px[~near]**2)) <= RMS_TARGET
     assert px[~near].max() <= MAX_TARGET
     if written["solution"] is not None:  # the tables survive: SIP alone would not do
         assert w.cpdis1 is not None and w.cpdis2 is not None and w.det2im1 is not None
@@ -81,7 +81,8 @@ def test_written_file_read_by_astropy_meets_the_targets(written, label):
     with fits.open(written["dst"]) as hl:
         h = hl[label.split(",")[0], int(label[-1])].header
     assert h["WCSDRMS"] <= RMS_TARGET and h["WCSDMAX"] <= MAX_TARGET
-    assert abs(h["WCSDRMS"] - np.sqrt(np.mean(px**2))) <= 0.5 * h["WCSDRMS"] + 1e-6
+    rms_far = np.sqrt(np.mean(px[~near]**2))
+    assert abs(h["WCSDRMS"] - rms_far) <= 0.5 * h["WCSDRMS"] + 1e-6
 
 
 def test_jumps_survive_across_a_line():

@@ -95,7 +95,9 @@ class ChipFitsWCS:
     wcs : astropy.wcs.WCS
         TAN-SIP with ``cpdis1/2`` and ``det2im1/2`` look-up tables (or SIP only).
     rms_px : float
-        Rms error over every point of the check grid, pixels.
+        Rms error over the points farther than :data:`LINE_MARGIN` from a lithographic
+        line (next to a line the error is the table's jump spread over the FITS table's
+        cell, and the rms there depends on how the grid samples it), pixels.
     max_px : float
         Max error over the points farther than :data:`LINE_MARGIN` from a lithographic line.
     max_all_px : float
@@ -149,7 +151,7 @@ class ChipFitsWCS:
             key = f"CPERR{num}" if kind == "DP" else f"D2IMERR{num}"
             header[key] = (err, "[pix] largest value of the look-up table")
             exts.append(hdu)
-        header["WCSDRMS"] = (self.rms_px, "[pix] rms error vs wfc3gwcs gwcs, dense grid")
+        header["WCSDRMS"] = (self.rms_px, "[pix] rms error vs wfc3gwcs gwcs, >1 px from lines")
         header["WCSDMAX"] = (self.max_px, f"[pix] max error >{LINE_MARGIN:g} px from a litho line")
         header["WCSDMAXA"] = (self.max_all_px, "[pix] max error over the whole grid")
         header["WCSDSTEP"] = (self.check_step, "[pix] step of the check grid")
@@ -303,7 +305,7 @@ def fits_approximation(truth: WCS, smooth: WCS, *, lines: tuple[np.ndarray, np.n
         err = _sky_error_px(truth, w, x, y)
     far = err[~near]
     return ChipFitsWCS(
-        wcs=w, rms_px=float(np.sqrt(np.mean(err**2))),
+        wcs=w, rms_px=float(np.sqrt(np.mean(far**2))) if far.size else float("nan"),
         max_px=float(far.max()) if far.size else float("nan"),
         max_all_px=float(err.max()), n=int(err.size), check_step=float(check_step),
         sip_degree=degree, tables=use_tables, notes=notes,
