@@ -6,18 +6,17 @@ A file holds one object under a key of the ASDF tree that says what it is:
 * ``wcs``: a :class:`gwcs.wcs.WCS` (gwcs's own tag, as gwcs and jwst write it);
 * ``model``: any ``astropy.modeling`` model, e.g. :func:`wfc3gwcs.distortion_model`.
 
-Writes are atomic: the file is written to a temporary file in the target's directory and
-moved into place with :func:`os.replace` (or hard-linked when not overwriting), so a
-failure never leaves a partial file behind, neither at the target nor as a temporary.
+Writes are atomic (:func:`wfc3gwcs._atomic.atomic_write`): the file is written to a
+temporary file in the target's directory, fsynced and moved into place, so a failure never
+leaves a partial file behind, neither at the target nor as a temporary (the temporary files
+of a writer killed outright are removed by the next save of the same file).
 Reads validate the tree against every schema (asdf 6 does not by default), turn
 conversion failures into errors, and refuse tags this version of wfc3gwcs does not know.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ import asdf
 from asdf.exceptions import AsdfConversionWarning, ValidationError
 from asdf.tagged import Tagged
 
+from .._atomic import atomic_write
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "FileFormatError", "load", "save"]
@@ -83,32 +83,10 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> 
         If ``obj`` cannot be serialised (e.g. a table with NaN values); no file is left
         behind.
     """
-    path = Path(path)
     key = _key_for(obj)
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; pass overwrite=True (command line:"
-                              " --overwrite) to replace it")
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            asdf.AsdfFile({key: obj}).write_to(stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)  # fails if path appeared meanwhile: never clobbers
-            tmp.unlink()
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    return path
+    return atomic_write(path, lambda stream: asdf.AsdfFile({key: obj}).write_to(stream),
+                        overwrite=overwrite,
+                        hint="pass overwrite=True (command line: --overwrite)")
 
 
 def _unknown_tags(node: Any, found: list[str]) -> list[str]:

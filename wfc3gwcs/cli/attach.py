@@ -14,14 +14,12 @@ registered on install).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import tempfile
 from pathlib import Path
 
 import asdf
 
 from .. import __version__
+from .._atomic import atomic_write
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
 
 
@@ -58,24 +56,9 @@ def default_output(image: Path) -> Path:
 
 
 def write_tree(tree: dict, path: Path, *, overwrite: bool = False) -> Path:
-    """Write ``tree`` to the ASDF file ``path`` atomically (temporary file, then rename)."""
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            asdf.AsdfFile(tree).write_to(stream)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    return path
+    """Write ``tree`` to the ASDF file ``path`` atomically (see :mod:`wfc3gwcs._atomic`)."""
+    return atomic_write(path, lambda stream: asdf.AsdfFile(tree).write_to(stream),
+                        overwrite=overwrite, hint="pass --overwrite")
 
 
 def run(args: argparse.Namespace) -> int:
