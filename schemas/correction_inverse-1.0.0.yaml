@@ -57,6 +57,14 @@ allOf:
         description: Output for such points when `bounds_error` is false.
         type: number
         default: .nan
+      # transform-1.4.0's own properties: without them listed, additionalProperties: false
+      # would refuse them.
+      name: {type: string}
+      inverse: {}
+      bounding_box: {}
+      fixed: {type: object}
+      bounds: {type: object}
+      input_units_equivalencies: {type: object}
       inputs:
         type: array
         minItems: 2
@@ -66,4 +74,5 @@ allOf:
         minItems: 2
         maxItems: 2
     required: [a, b, table, tolerance, max_iterations]
+    additionalProperties: false
 ...

@@ -67,10 +67,12 @@ definitions:
   table:
     description: |
       Corrections at the grid points, pixels, shape [sum(y_cells), sum(x_cells)]
-      (rows in y, columns in x); finite float64 values.
+      (rows in y, columns in x); finite values of datatype exactly float64
+      (an integer or float32 table is refused, not converted).
     tag: "tag:stsci.edu:asdf/core/ndarray-1.*"
     ndim: 2
     datatype: float64
+    exact_datatype: true
   grid:
     description: Geometry of the table (zone edges and cells per zone on each axis).
     type: object
@@ -108,6 +110,14 @@ allOf:
         description: Output outside the domain when `bounds_error` is false.
         type: number
         default: .nan
+      # transform-1.4.0's own properties: without them listed, additionalProperties: false
+      # would refuse them.
+      name: {type: string}
+      inverse: {}
+      bounding_box: {}
+      fixed: {type: object}
+      bounds: {type: object}
+      input_units_equivalencies: {type: object}
       inputs:
         type: array
         minItems: 2
@@ -117,4 +127,5 @@ allOf:
         minItems: 2
         maxItems: 2
     required: [grid, table_x, table_y]
+    additionalProperties: false
 ...

@@ -92,6 +92,7 @@ allOf:
               linear: {type: string}
               lookup: {type: string}
             required: [polynomial, linear, lookup]
+            additionalProperties: false
           table_origin:
             description: |
               Where the look-up tables come from: `zero` (placeholder: the paper does not
@@ -104,6 +105,7 @@ allOf:
               name: {type: string}
               version: {type: string}
             required: [name, version]
+            additionalProperties: false
           created:
             description: Creation time of the document, ISO 8601, UTC.
             type: string
@@ -112,5 +114,7 @@ allOf:
             description: Free-form provenance of the solution object.
             type: object
         required: [bibcode, source_tables, table_origin, software, created]
+        additionalProperties: false
     required: [filter, chip, polynomial, linear, model, provenance]
+    additionalProperties: false
 ...

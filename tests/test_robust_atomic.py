@@ -14,7 +14,6 @@ import asdf
 import pytest
 
 import wfc3gwcs
-from wfc3gwcs import _atomic
 from wfc3gwcs.cli import attach
 from wfc3gwcs.examples import example_table
 
@@ -81,6 +80,8 @@ def test_save_without_hard_links_falls_back_and_still_never_clobbers(tmp_path, m
 
 def test_fallback_reservation_is_exclusive(tmp_path, monkeypatch):
     """The name is reserved with O_EXCL: a file that appears during the write survives."""
+    from wfc3gwcs import _atomic
+
     monkeypatch.setattr(os, "link", _no_hard_links)
     target = tmp_path / "t.asdf"
 
@@ -113,6 +114,8 @@ def test_writes_fsync_the_file_and_the_directory(tmp_path, monkeypatch):
 
 
 def test_attach_uses_the_one_writer(tmp_path, monkeypatch):
+    from wfc3gwcs import _atomic
+
     calls = []
     real = _atomic.atomic_write
 

@@ -16,12 +16,17 @@ conversion failures into errors, and refuse tags this version of wfc3gwcs does n
 
 from __future__ import annotations
 
+import mmap
 import os
+import struct
 import warnings
 from pathlib import Path
 from typing import Any
 
 import asdf
+import numpy as np
+import yaml
+from asdf import constants
 from asdf.exceptions import AsdfConversionWarning, ValidationError
 from asdf.tagged import Tagged
 
@@ -126,6 +131,65 @@ def _explain_tag(tag: str) -> str:
     return f"unknown tag {tag!r}: no installed asdf extension handles it"
 
 
+#: Block header after the 6-byte boilerplate (magic, header size), ASDF standard 1.6:
+#: flags, compression, allocated, used and data sizes, MD5 checksum (big-endian).
+_BLOCK_HEADER = struct.Struct(">I4sQQQ16s")
+
+
+def check_blocks(path: str | os.PathLike[str]) -> int:
+    """Check the binary blocks of the ASDF file ``path`` against its size; return their count.
+
+    Every block must lie inside the file (``allocated_size`` and ``used_size`` within what
+    is left, ``used_size <= allocated_size``, ``data_size == used_size`` when
+    uncompressed), so a corrupted or truncated file is refused before anything is read
+    into memory (asdf would otherwise try to allocate what a broken header claims).
+
+    Raises
+    ------
+    FileFormatError
+        Naming the block, what it claims and what the file holds.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    if size == 0:
+        raise FileFormatError(f"{path}: the file is empty, not an ASDF file")
+    with open(path, "rb") as stream, mmap.mmap(stream.fileno(), 0,
+                                               access=mmap.ACCESS_READ) as data:
+        # The YAML tree is UTF-8 text, which never holds the byte 0xd3 followed by ASCII,
+        # so the first magic is the first block.
+        offset = data.find(constants.BLOCK_MAGIC)
+        count = 0
+        boiler = constants.BLOCK_HEADER_BOILERPLATE_SIZE
+        while offset >= 0 and data[offset:offset + 4] == constants.BLOCK_MAGIC:
+            where = f"binary block {count} (at byte {offset})"
+            if offset + boiler > size:
+                raise FileFormatError(f"{path}: {where} is cut off: the file is truncated")
+            (header_size,) = struct.unpack(">H", data[offset + 4:offset + boiler])
+            start = offset + boiler + header_size
+            if header_size < _BLOCK_HEADER.size or start > size:
+                raise FileFormatError(f"{path}: {where} has a header of {header_size} bytes"
+                                      f" (needs {_BLOCK_HEADER.size}) or is cut off: the file"
+                                      " is truncated or corrupted")
+            flags, compression, allocated, used, data_size, _ = _BLOCK_HEADER.unpack(
+                data[offset + boiler:offset + boiler + _BLOCK_HEADER.size])
+            left = size - start
+            streamed = bool(flags & constants.BLOCK_FLAG_STREAMED)
+            if not streamed:
+                if used > allocated or allocated > left:
+                    raise FileFormatError(
+                        f"{path}: {where} claims {max(used, allocated)} bytes but only {left}"
+                        " bytes follow its header: the file is truncated or corrupted")
+                if compression == b"\0\0\0\0" and data_size != used:
+                    raise FileFormatError(
+                        f"{path}: {where} claims {data_size} bytes of data but holds {used}"
+                        " (uncompressed): the file is corrupted")
+            count += 1
+            if streamed:
+                break
+            offset = start + allocated
+    return count
+
+
 def load(path: str | os.PathLike[str]) -> Any:
     """Read the object stored by :func:`save` (or another tool) in the ASDF file ``path``.
 
@@ -154,9 +218,17 @@ def load(path: str | os.PathLike[str]) -> Any:
         config.validate_on_read = True
         config.warn_on_failed_conversion = False
         config.lazy_tree = False
+        blocks = check_blocks(path)
         try:
-            with asdf.open(path, lazy_load=False, memmap=False) as af:
+            with asdf.open(path, lazy_load=False, memmap=False,
+                           validate_checksums=True) as af:
                 tree = dict(af.tree)
+        except yaml.YAMLError as exc:
+            raise FileFormatError(f"{path}: the ASDF tree is not valid YAML: {exc}") from exc
+        except IndexError as exc:
+            raise FileFormatError(f"{path}: the tree refers to a binary block the file does"
+                                  f" not hold (it holds {blocks}): the file is truncated"
+                                  ) from exc
         except ValidationError as exc:
             where = "/".join(str(p) for p in exc.absolute_path) or "(root)"
             tag = getattr(exc.instance, "_tag", None)
@@ -165,13 +237,16 @@ def load(path: str | os.PathLike[str]) -> Any:
                 raise FileFormatError(f"{path}: {_explain_tag(tag)} (at {where})") from exc
             raise FileFormatError(f"{path}: schema validation failed at {where}:"
                                   f" {exc.message}") from exc
-        except (ValueError, TypeError, KeyError) as exc:
-            # A node with an unknown tag stays a raw dict, and its parent's converter
-            # then fails: name the unknown tag, the cause, rather than the symptom.
-            unknown = _unrecognised(caught)
-            if unknown:
-                raise FileFormatError(f"{path}: {_explain_tag(unknown[0])} ({exc})") from exc
-            raise FileFormatError(f"{path}: {exc}") from exc
+        except ValueError as exc:
+            if "checksum" in str(exc):
+                raise FileFormatError(f"{path}: a binary block does not match its checksum"
+                                      f" (the data were changed or damaged): {exc}") from exc
+            raise _conversion_error(path, caught, exc) from exc
+        except (TypeError, KeyError) as exc:
+            raise _conversion_error(path, caught, exc) from exc
+        except (MemoryError, OverflowError) as exc:
+            raise FileFormatError(f"{path}: a size in the file is impossibly large ({exc}):"
+                                  " the file is corrupted") from exc
     unknown = _unrecognised(caught) + _unknown_tags(tree, [])
     if unknown:
         raise FileFormatError(f"{path}: {_explain_tag(unknown[0])}")
@@ -186,7 +261,81 @@ def load(path: str | os.PathLike[str]) -> Any:
             f"{path}: expected exactly one of the keys {list(KEYS)} in the ASDF tree, found"
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
+    check_inverse_tables(tree[keys[0]], path)
     return _refuse(tree[keys[0]])
+
+
+def _conversion_error(path: Path, caught: list[warnings.WarningMessage],
+                      exc: Exception) -> FileFormatError:
+    # A node with an unknown tag stays a raw dict, and its parent's converter then
+    # fails: name the unknown tag, the cause, rather than the symptom.
+    unknown = _unrecognised(caught)
+    if unknown:
+        return FileFormatError(f"{path}: {_explain_tag(unknown[0])} ({exc})")
+    return FileFormatError(f"{path}: {exc}")
+
+
+def _models_in(obj: Any):
+    """Yield every astropy model in ``obj`` (a model, WCS, mapping or list of them)."""
+    from astropy.modeling import CompoundModel, Model
+    from gwcs import WCS
+
+    if isinstance(obj, WCS):
+        for step in obj.pipeline:
+            if step.transform is not None:
+                yield from _models_in(step.transform)
+    elif isinstance(obj, dict):
+        for value in obj.values():
+            yield from _models_in(value)
+    elif isinstance(obj, list):
+        for value in obj:
+            yield from _models_in(value)
+    elif isinstance(obj, Model):
+        yield obj
+        if isinstance(obj, CompoundModel):
+            yield from _models_in(obj.left)
+            yield from _models_in(obj.right)
+        if obj._user_inverse is not None:
+            yield from _models_in(obj._user_inverse)
+
+
+def check_inverse_tables(obj: Any, path: str | os.PathLike[str] = "") -> None:
+    """Refuse a ``correction_inverse`` whose look-up table is not its forward model's.
+
+    The inverse solves ``forward(x) = xc`` with its own copy of the forward's table; a
+    file whose two tables differ (a writer that changed one of them) would give positions
+    that do not round-trip.
+
+    Raises
+    ------
+    FileFormatError
+        Naming the model and the largest difference between the tables, in pixels.
+    """
+    from ..models.inverse import CorrectionInverse
+    from ..models.lithographic import LithographicTable
+
+    for model in _models_in(obj):
+        inverse = model._user_inverse
+        if not isinstance(inverse, CorrectionInverse):
+            continue
+        forward = [m for m in model.traverse_postorder() if isinstance(m, LithographicTable)]
+        where = f"{path}: model {model.name!r}"
+        if len(forward) != 1:
+            raise FileFormatError(f"{where}: has a correction_inverse but {len(forward)}"
+                                  " lithographic_table(s) in its forward chain; needs one")
+        table = inverse.table
+        if forward[0] is table:
+            continue
+        if table.grid != forward[0].grid:
+            raise FileFormatError(f"{where}: the inverse's look-up table has another grid"
+                                  " than the forward chain's: the file is inconsistent")
+        diff = max(float(np.max(np.abs(table.table_x - forward[0].table_x))),
+                   float(np.max(np.abs(table.table_y - forward[0].table_y))))
+        if diff != 0.0 or np.isnan(diff):
+            raise FileFormatError(
+                f"{where}: the inverse's look-up table differs from the forward chain's by"
+                f" up to {diff:.3g} px: the file is inconsistent (an inverse must invert"
+                " its own forward model)")
 
 
 def _refuse(obj: Any) -> Any:
