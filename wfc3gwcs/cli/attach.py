@@ -41,6 +41,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--filter", help="use this filter's solution instead of the header's FILTER")
     p.add_argument("--nearest-filter", action="store_true",
                    help="if FILTER has no solution, use the nearest filter in wavelength")
+    p.add_argument("--accept-bad-fit", action="store_true",
+                   help="write the WCS even if the pointing fit to the header is worse than"
+                        " 0.5 px rms or its scale more than 1e-3 off nominal (default: refuse;"
+                        " real headers fit at 0.02-0.03 px)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.set_defaults(func=run)
 
@@ -69,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     if output.resolve() == image.resolve():
         raise ValueError("the output must not be the input image")
     exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
-                                 filter=args.filter, use_nearest_filter=args.nearest_filter)
+                                 filter=args.filter, use_nearest_filter=args.nearest_filter,
+                                 bad_fit="warn" if args.accept_bad_fit else "raise")
     tree = {
         "wcs": exposure.wcs,
         "pointing_fit": exposure.fit.as_dict(),

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -24,9 +25,21 @@ from ..conventions import PLATE_SCALE_MAS
 from .pointing import REFERENCE_META, Pointing
 from .transforms import tangent_to_world
 
-__all__ = ["PointingFit", "fit_pointing", "mean_direction"]
+__all__ = ["MAX_FIT_RMS_PX", "MAX_SCALE_OFFSET", "PointingFit", "PointingFitError",
+           "PointingFitWarning", "check_pointing_fit", "fit_pointing", "mean_direction"]
 
 log = logging.getLogger("wfc3gwcs.wcs")
+
+#: Largest accepted rms residual (pixels) of a pointing fit to a header's own WCS, over
+#: all points and over each chip. The real headers fit at 0.02-0.03 px (what remains is
+#: the difference between the header's SIP and the Bellini et al. solution); a wrong
+#: CCDCHIP, an unreadable CRVAL, a missing CD element or a drizzled (distortion-free) TAN
+#: header fit at 5 to 6000 px.
+MAX_FIT_RMS_PX: float = 0.5
+
+#: Largest accepted ``|scale / (39.773 mas x VAFACTOR) - 1|`` of a fitted scale. Real
+#: headers give a few 1e-5.
+MAX_SCALE_OFFSET: float = 1e-3
 
 _MAX_PASSES = 20
 _CONVERGED_ARCSEC = 1e-9
@@ -93,6 +106,61 @@ class PointingFit:
                 f" 39.773 x VAFACTOR = {self.nominal_scale_mas:.5f}, offset"
                 f" {self.scale_offset:+.2e}); residuals rms {self.rms_px:.4f} px, max"
                 f" {self.max_px:.4f} px over {self.n_points} points")
+
+
+class PointingFitError(ValueError):
+    """A pointing fit too poor for the header to be a WFC3/UVIS _flt/_flc header."""
+
+
+class PointingFitWarning(UserWarning):
+    """A poor pointing fit accepted on request (``bad_fit="warn"``)."""
+
+
+def check_pointing_fit(fit: PointingFit, *, max_rms_px: float = MAX_FIT_RMS_PX,
+                       max_scale_offset: float = MAX_SCALE_OFFSET, bad_fit: str = "raise",
+                       where: str = "") -> None:
+    """Refuse (or warn about) a pointing fit worse than the documented thresholds.
+
+    Parameters
+    ----------
+    fit : PointingFit
+        The fit.
+    max_rms_px : float
+        Largest accepted rms residual, pixels, overall and per group (chip).
+    max_scale_offset : float
+        Largest accepted ``|fit.scale_offset|`` (not checked for a fixed scale).
+    bad_fit : {"raise", "warn"}
+        Raise :class:`PointingFitError` (default) or warn with
+        :class:`PointingFitWarning` and go on.
+    where : str
+        Prefix of the message (the file).
+    """
+    if bad_fit not in ("raise", "warn"):
+        raise ValueError(f"bad_fit must be 'raise' or 'warn', got {bad_fit!r}")
+    problems = []
+    groups = dict(fit.per_group) or {"all": (fit.rms_px, fit.max_px, fit.n_points)}
+    worst = max(groups, key=lambda k: groups[k][0])
+    rms = max(fit.rms_px, groups[worst][0])
+    if not rms <= max_rms_px:
+        detail = ", ".join(f"{k}: {v[0]:.4g} px" for k, v in groups.items())
+        problems.append(f"the header's WCS is fitted with rms {rms:.4g} px ({detail});"
+                        f" a WFC3/UVIS _flt/_flc header fits within {max_rms_px} px (the"
+                        " real ones at 0.02-0.03 px)")
+    if not fit.fixed_scale and not abs(fit.scale_offset) <= max_scale_offset:
+        problems.append(f"the fitted scale {fit.scale_mas:.5g} mas/px is"
+                        f" {fit.scale_offset:+.3g} off 39.773 mas x VAFACTOR"
+                        f" ({fit.nominal_scale_mas:.5g}); accepted up to"
+                        f" {max_scale_offset:g}")
+    if not problems:
+        return
+    message = (f"{where + ': ' if where else ''}{'; '.join(problems)}. The header is"
+               " probably not what the Bellini et al. (2011) solution applies to: CCDCHIP"
+               " swapped or duplicated, a broken CRVAL/CRPIX/CD keyword, or a drizzled or"
+               " otherwise distortion-free WCS")
+    if bad_fit == "raise":
+        raise PointingFitError(message + ". To use it anyway pass bad_fit='warn' (command"
+                               " line: --accept-bad-fit).")
+    warnings.warn(message + " (accepted: bad_fit='warn').", PointingFitWarning, stacklevel=3)
 
 
 def mean_direction(ra: np.ndarray, dec: np.ndarray) -> tuple[float, float]:

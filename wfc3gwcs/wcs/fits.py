@@ -15,19 +15,18 @@ from __future__ import annotations
 import logging
 import os
 import re
-import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS as FitsWCS
-from astropy.wcs import FITSFixedWarning
 from gwcs import WCS
 
 from ..distortion import distortion_model
 from ..solution import FILTERS
-from .fit import PointingFit, fit_pointing
+from .checks import HeaderError, check_sci_extensions, check_wcs_keywords, open_complete
+from .fit import PointingFit, check_pointing_fit, fit_pointing
 from .pipeline import build_wcs
 from .pointing import REFERENCE_META, Pointing
 from .transforms import check_image_geometry
@@ -57,10 +56,6 @@ PathOrHDUList = str | os.PathLike | fits.HDUList
 
 #: An extension: index, ``(EXTNAME, EXTVER)`` or ``"SCI,1"``.
 ExtSpec = int | tuple[str, int] | str
-
-
-class HeaderError(ValueError):
-    """A FITS header the Bellini et al. (2011) solution cannot be applied to."""
 
 
 def bundled_exposure_path() -> str:
@@ -145,12 +140,7 @@ class ChipHeader:
 
 
 def _open(path_or_hdulist: PathOrHDUList) -> tuple[fits.HDUList, bool]:
-    if isinstance(path_or_hdulist, fits.HDUList):
-        return path_or_hdulist, False
-    if isinstance(path_or_hdulist, (str, os.PathLike)):
-        return fits.open(path_or_hdulist, mode="readonly"), True
-    raise TypeError(f"expected a path or an astropy.io.fits.HDUList, got"
-                    f" {type(path_or_hdulist).__name__}")
+    return open_complete(path_or_hdulist)
 
 
 def _ext_key(ext) -> tuple[str, int] | int:
@@ -171,6 +161,7 @@ def sci_extensions(hdulist: fits.HDUList) -> list[tuple[str, int]]:
     if not exts:
         raise HeaderError("no SCI extension found; needs a WFC3/UVIS _flt/_flc file with SCI"
                           " image extensions")
+    check_sci_extensions(exts, where=hdulist.filename() or "HDUList")
     return exts
 
 
@@ -268,6 +259,7 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
     _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
+    check_wcs_keywords(header, where)  # after astropy's own warnings were shown
     vafactor = float(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)))
     orientat = header.get("ORIENTAT")
     return ChipHeader(
@@ -281,14 +273,12 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
 
 def _header_wcs(hdulist: fits.HDUList, ext, where: str = "") -> FitsWCS:
     header = hdulist[ext].header
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FITSFixedWarning)
-        try:
-            w = FitsWCS(header, hdulist)
-        except Exception as exc:  # astropy raises several types for broken WCSs
-            raise HeaderError(f"{where}: the header's WCS cannot be read ({exc}); needs a"
-                              " celestial WCS (CTYPE RA---TAN/DEC--TAN, CRVAL, CRPIX, CD)"
-                              ) from exc
+    try:  # astropy's FITSFixedWarnings (a keyword it could not read, ...) are shown
+        w = FitsWCS(header, hdulist)
+    except Exception as exc:  # astropy raises several types for broken WCSs
+        raise HeaderError(f"{where}: the header's WCS cannot be read ({exc}); needs a"
+                          " celestial WCS (CTYPE RA---TAN/DEC--TAN, CRVAL, CRPIX, CD)"
+                          ) from exc
     if not w.has_celestial or w.naxis != 2:
         found = [header.get(f"CTYPE{i}", "(none)") for i in (1, 2)]
         raise HeaderError(f"{where}: no celestial WCS in the header (CTYPE1, CTYPE2 ="
@@ -319,8 +309,8 @@ def _chip_meta(chip: ChipHeader, x, y, solution=None):
 def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
                           exts: list[ExtSpec] | None = None, *, fix_scale: bool = False,
                           step: int = FIT_STEP, reference: tuple[float, float] = REFERENCE_META,
-                          filter: str | None = None, use_nearest_filter: bool = False
-                          ) -> tuple[PointingFit, list[ChipHeader]]:
+                          filter: str | None = None, use_nearest_filter: bool = False,
+                          bad_fit: str = "raise") -> tuple[PointingFit, list[ChipHeader]]:
     """Fit one pointing to the header WCSs of the SCI extensions of an exposure, jointly.
 
     Parameters
@@ -337,16 +327,31 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
         Meta reference point (paper convention) whose sky position is the tangent point.
     filter, use_nearest_filter
         See :func:`read_chip_header`.
+    bad_fit : {"raise", "warn"}
+        A fit worse than :data:`~wfc3gwcs.wcs.fit.MAX_FIT_RMS_PX` (0.5 px rms, overall or
+        on one chip) or a fitted scale more than
+        :data:`~wfc3gwcs.wcs.fit.MAX_SCALE_OFFSET` (1e-3) off nominal raises
+        :class:`~wfc3gwcs.wcs.fit.PointingFitError` (default) or only warns.
 
     Returns
     -------
     (PointingFit, list of ChipHeader)
+
+    Raises
+    ------
+    HeaderError
+        For a broken file or header (see :func:`read_chip_header`), two SCI extensions
+        with the same EXTVER or the same CCDCHIP.
+    PointingFitError
+        For a poor fit (unless ``bad_fit="warn"``).
     """
     hdulist, close = _open(path_or_hdulist)
     try:
         exts = sci_extensions(hdulist) if exts is None else list(exts)
         chips = [read_chip_header(hdulist, e, filter=filter,
                                   use_nearest_filter=use_nearest_filter) for e in exts]
+        check_sci_extensions([c.ext for c in chips], [c.ccdchip for c in chips],
+                             where=hdulist.filename() or "HDUList")
         vafs = {c.vafactor for c in chips}
         if len(vafs) > 1:
             log.warning("VAFACTOR differs between extensions %s; using the first", vafs)
@@ -361,6 +366,9 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
             hdulist.close()
     fit = fit_pointing(metas, skies, vafactor=chips[0].vafactor, fix_scale=fix_scale,
                        reference=reference, labels=[c.label for c in chips])
+    name = os.fspath(path_or_hdulist) if isinstance(path_or_hdulist, (str, os.PathLike)) else (
+        path_or_hdulist.filename() or "HDUList")
+    check_pointing_fit(fit, bad_fit=bad_fit, where=name)
     return fit, chips
 
 
@@ -391,7 +399,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
                       step: int = FIT_STEP,
                       reference: tuple[float, float] = REFERENCE_META,
                       filter: str | None = None, use_nearest_filter: bool = False,
-                      pointing: Pointing | None = None) -> ExposureWCS:
+                      pointing: Pointing | None = None, bad_fit: str = "raise"
+                      ) -> ExposureWCS:
     """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure.
 
     One pointing is fitted jointly to all SCI extensions (see :func:`fit_exposure_pointing`)
@@ -399,6 +408,12 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
     ``pointing`` is used. Each WCS carries ``wcs.wfc3gwcs_meta["pointing_fit"]`` (the report
     as a dict) and ``wcs.wfc3gwcs_meta["header"]`` (what was read from its extension). The
     fit is logged on the ``wfc3gwcs.wcs`` logger.
+
+    Every SCI extension the file holds is used; a truncated or damaged file, duplicated
+    extensions or chips, a missing or unreadable WCS keyword, and a fit worse than 0.5 px
+    rms (or a scale more than 1e-3 off nominal; ``bad_fit="warn"`` downgrades these two
+    to a :class:`~wfc3gwcs.wcs.fit.PointingFitWarning`) raise :class:`HeaderError` or
+    :class:`~wfc3gwcs.wcs.fit.PointingFitError` (see :func:`fit_exposure_pointing`).
     """
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
@@ -407,7 +422,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
         source = path_or_hdulist.filename()
     fit, chips = fit_exposure_pointing(path_or_hdulist, fix_scale=fix_scale, step=step,
                                        reference=reference, filter=filter,
-                                       use_nearest_filter=use_nearest_filter)
+                                       use_nearest_filter=use_nearest_filter,
+                                       bad_fit=bad_fit)
     use = fit.pointing if pointing is None else pointing
     out, notes = {}, []
     for c in chips:
