@@ -25,12 +25,40 @@ from .solution import normalize_chip, normalize_filter
 __all__ = ["correct", "correct_catalog", "correct_frame"]
 
 
+def _is_masked(a) -> bool:
+    return np.ma.isMaskedArray(a) or (hasattr(a, "unmasked") and hasattr(a, "mask"))
+
+
+def _unmasked(a) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(values, mask)`` of a numpy masked array, astropy ``Masked`` or plain array."""
+    if np.ma.isMaskedArray(a):
+        return np.ma.getdata(a), np.ma.getmaskarray(a)
+    if hasattr(a, "unmasked") and hasattr(a, "mask"):  # astropy.utils.masked.Masked
+        return np.asarray(a.unmasked), np.asarray(a.mask, dtype=bool)
+    arr = np.asarray(a)
+    return arr, np.zeros(arr.shape, dtype=bool)
+
+
+def _as_float(values, what: str) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.number)
+                                   or arr.dtype == bool):
+        try:
+            arr = arr.astype(float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{what} must hold numbers (pixels), got {arr.dtype}"
+                             f" values such as {arr.ravel()[:3].tolist()!r}") from exc
+    if arr.dtype == bool:
+        raise ValueError(f"{what} must hold numbers (pixels), got booleans")
+    return arr.astype(float)
+
+
 def correct(x, y, *, filter: str, chip: int, origin: str | int = "0"):
     """Return meta-frame ``(X, Y)`` (paper convention) of raw positions ``(x, y)``.
 
     Parameters
     ----------
-    x, y : array_like or dask.array.Array
+    x, y : array_like, numpy masked array, astropy ``MaskedColumn`` or dask.array.Array
         Raw positions on the chip in the convention ``origin``.
     filter : str
         One of :data:`wfc3gwcs.FILTERS`.
@@ -44,46 +72,145 @@ def correct(x, y, *, filter: str, chip: int, origin: str | int = "0"):
     -------
     X, Y
         Same type and shape as the inputs (dask arrays stay lazy, chunk by chunk). Off-chip
-        positions raise ``ValueError`` (numpy) or give NaN (dask, evaluated per chunk).
+        or non-finite positions raise ``ValueError`` (numpy) or give NaN (dask, evaluated
+        per chunk). A masked input (numpy masked array, astropy ``MaskedColumn`` or
+        ``Masked``) gives numpy masked arrays masked where either input is masked (their
+        data there are NaN); only the unmasked points are evaluated (and checked).
     """
     shift = to_paper_offset(origin) - to_paper_offset("0")
     if is_dask(x) or is_dask(y):
         model = distortion_model(filter, chip, bounds_error=False)
         return lazy_pair(lambda a, b: model(a + shift, b + shift), x, y)
     model = distortion_model(filter, chip)
-    return model(np.asarray(x, dtype=float) + shift, np.asarray(y, dtype=float) + shift)
+    if _is_masked(x) or _is_masked(y):
+        (xv, xm), (yv, ym) = _unmasked(x), _unmasked(y)
+        xv, yv = _as_float(xv, "x"), _as_float(yv, "y")
+        xv, yv, xm, ym = np.broadcast_arrays(xv, yv, xm, ym)
+        mask = xm | ym
+        X, Y = np.full(xv.shape, np.nan), np.full(xv.shape, np.nan)
+        if (~mask).any():
+            X[~mask], Y[~mask] = model(xv[~mask] + shift, yv[~mask] + shift)
+        return (np.ma.array(X, mask=mask, fill_value=np.nan),
+                np.ma.array(Y, mask=mask.copy(), fill_value=np.nan))
+    return model(_as_float(x, "x") + shift, _as_float(y, "y") + shift)
+
+
+def _show(value) -> str:
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
+def _where(i: int, partition_info: dict | None) -> str:
+    if partition_info is not None and "number" in partition_info:
+        return f"row {i} of partition {partition_info['number']}"
+    return f"row {i}"
+
+
+def _missing_column(name: str, option: str, columns) -> ValueError:
+    return ValueError(f"no column {name!r} in the catalog (columns: {list(columns)}); name"
+                      f" the column with {option}=...")
+
+
+def _numbers(frame, name: str, option: str, partition_info=None) -> np.ndarray:
+    """Return column ``name`` as float64, missing values (NaN, None, pd.NA) as NaN.
+
+    Text that is not a number and booleans raise ``ValueError`` naming column and row.
+    """
+    import pandas as pd
+
+    if name not in frame.columns:
+        raise _missing_column(name, option, frame.columns)
+    column = frame[name]
+    if pd.api.types.is_bool_dtype(column.dtype):
+        raise ValueError(f"column {name!r} holds booleans; needs numbers")
+    values = pd.to_numeric(column, errors="coerce")
+    bad = np.asarray(values.isna() & column.notna())
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"column {name!r}, {_where(i, partition_info)}: {_show(column.iloc[i])}"
+                         " is not a number")
+    return values.to_numpy(dtype=float, na_value=np.nan)
+
+
+def _chips(frame, name: str, partition_info=None) -> np.ndarray:
+    """Return the chip column as int (1 or 2); anything else raises naming column and row."""
+    values = _numbers(frame, name, "chip", partition_info)
+    bad = ~np.isin(values, (1.0, 2.0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"column {name!r}, {_where(i, partition_info)}: chip"
+                         f" {_show(frame[name].iloc[i])}; needs 1 (chip[1] = UVIS2) or 2"
+                         " (chip[2] = UVIS1) on every row")
+    return values.astype(int)
+
+
+def _filters(frame, name: str, filter: str | None, partition_info=None) -> np.ndarray:
+    """Return the canonical filter of every row (refusing unknown or missing ones)."""
+    import pandas as pd
+
+    n = len(frame)
+    if name not in frame.columns:
+        if filter is None:
+            raise ValueError(f"no column {name!r} in the catalog (columns:"
+                             f" {list(frame.columns)}) and no filter= given; name the"
+                             " column with filter_column=... or give filter=...")
+        return np.full(n, normalize_filter(filter))
+    column = frame[name]
+    missing = np.asarray(column.isna())
+    if missing.any():
+        i = int(np.argmax(missing))
+        raise ValueError(f"column {name!r}, {_where(i, partition_info)}: the filter is"
+                         f" missing ({_show(column.iloc[i])})")
+    names = np.asarray(column.astype(str) if isinstance(column.dtype, pd.CategoricalDtype)
+                       else column).astype(str)
+    out = np.empty(n, dtype=object)
+    for value in np.unique(names):
+        try:
+            canonical = normalize_filter(value)
+        except ValueError as exc:
+            i = int(np.argmax(names == value))
+            raise ValueError(f"column {name!r}, {_where(i, partition_info)}: {exc}") from exc
+        out[names == value] = canonical
+    return out
 
 
 def correct_frame(frame, *, origin: str | int = "0", wcs: Mapping[Any, Any] | None = None,
                   filter: str | None = None, x: str = "x", y: str = "y",
-                  chip: str = "chip", filter_column: str = "filter"):
+                  chip: str = "chip", filter_column: str = "filter",
+                  partition_info: dict | None = None):
     """Return a pandas DataFrame with meta columns ``X, Y`` (and ``ra, dec``) added.
 
     Rows are grouped by chip and filter; positions use ``origin`` (see :func:`correct`);
-    off-chip rows get NaN. ``wcs`` maps a chip (1 or 2) to a WCS whose detector frame takes
-    the same positions in astropy pixels (e.g. ``ExposureWCS.wcs`` values keyed by chip):
-    ``ra, dec`` (ICRS degrees) are added from it. ``filter`` overrides a missing filter
-    column.
+    off-chip, NaN or missing (``None``, ``pd.NA``) positions get NaN. ``wcs`` maps a chip
+    (1 or 2) to a WCS whose detector frame takes the same positions in astropy pixels (e.g.
+    ``ExposureWCS.wcs`` values keyed by chip): ``ra, dec`` (ICRS degrees) are added from
+    it. ``filter`` overrides a missing filter column. A missing column, a chip other than
+    1 or 2 (1.7, NaN, missing), a missing or unknown filter, or text in a position column
+    raise ``ValueError`` naming the column and the row. A categorical (e.g. Parquet
+    dictionary-encoded) filter column comes back as plain strings.
     """
+    import pandas as pd
+
+    for name, option in ((x, "x"), (y, "y"), (chip, "chip")):
+        if name not in frame.columns:
+            raise _missing_column(name, option, frame.columns)
     out = frame.copy()
     n = len(out)
     X, Y = np.full(n, np.nan), np.full(n, np.nan)
     ra, dec = np.full(n, np.nan), np.full(n, np.nan)
     shift = to_paper_offset(origin) - to_paper_offset("0")
-    chips = np.asarray(out[chip])
-    if filter_column in out.columns:
-        filters = np.asarray(out[filter_column]).astype(str)
-    elif filter is not None:
-        filters = np.full(n, normalize_filter(filter))
-    else:
-        raise ValueError(f"no column {filter_column!r} and no filter= given")
-    xs = np.asarray(out[x], dtype=float) + shift
-    ys = np.asarray(out[y], dtype=float) + shift
+    chips = _chips(out, chip, partition_info)
+    filters = _filters(out, filter_column, filter, partition_info)
+    if filter_column in out.columns and isinstance(out[filter_column].dtype,
+                                                   pd.CategoricalDtype):
+        out[filter_column] = out[filter_column].astype(str)
+    xs = _numbers(out, x, "x", partition_info) + shift
+    ys = _numbers(out, y, "y", partition_info) + shift
     for name in np.unique(filters):
-        canonical = normalize_filter(name)
         for c in np.unique(chips):
             sel = (filters == name) & (chips == c)
-            model = distortion_model(canonical, normalize_chip(int(c)), bounds_error=False)
+            if not sel.any():
+                continue
+            model = distortion_model(name, normalize_chip(int(c)), bounds_error=False)
             X[sel], Y[sel] = model(xs[sel], ys[sel])
             if wcs is not None:
                 if int(c) not in wcs:
@@ -95,9 +222,31 @@ def correct_frame(frame, *, origin: str | int = "0", wcs: Mapping[Any, Any] | No
     return out
 
 
+def _same_path(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and a.samefile(b))
+    except OSError:
+        return False
+
+
+def _check_output(source, output: Path, overwrite: bool) -> None:
+    if isinstance(source, (str, Path)) and _same_path(Path(source), output):
+        raise ValueError(f"the output {output} is the input catalog; write elsewhere")
+    if not output.exists():
+        return
+    if output.is_dir() and not any(output.iterdir()):
+        return
+    if not overwrite:
+        raise FileExistsError(f"{output} exists and is not empty (an earlier output?);"
+                              " pass overwrite=True to replace its content")
+    if not output.is_dir():
+        output.unlink()
+
+
 def correct_catalog(source, output: str | Path | None = None, *, origin: str | int = "0",
                     wcs: Mapping[Any, Any] | None = None, filter: str | None = None,
-                    compute: bool = True, **columns):
+                    compute: bool = True, overwrite: bool = False,
+                    split_row_groups: bool | str | int = True, **columns):
     """Add meta (and sky) columns to a catalog larger than memory, partition by partition.
 
     Parameters
@@ -111,16 +260,48 @@ def correct_catalog(source, output: str | Path | None = None, *, origin: str | i
         As for :func:`correct_frame`.
     compute : bool
         With ``output``: write now (default) or return the delayed write.
+    overwrite : bool
+        Replace the content of an existing, non-empty ``output`` (default: refuse with
+        ``FileExistsError``; old part files are never mixed with new ones).
+    split_row_groups : bool, "infer" or int
+        Passed to :func:`dask.dataframe.read_parquet`: by default one partition per
+        Parquet row group, so the memory used is bounded by the row-group size (pyarrow
+        writes at most 1,048,576 rows per group), not by the file's size.
 
     Returns
     -------
     dask.dataframe.DataFrame or the write's result
         The corrected catalog (lazy) when ``output`` is None.
+
+    Raises
+    ------
+    ValueError
+        For a missing column (checked before anything is computed), or when computed a
+        bad chip, filter or position naming the column, row and partition (see
+        :func:`correct_frame`).
     """
     import dask.dataframe as dd
+    import pandas as pd
 
-    frame = dd.read_parquet(source) if isinstance(source, (str, Path)) else source
+    if isinstance(source, (str, Path)):
+        if output is not None:  # before anything is read
+            _check_output(source, Path(output), overwrite)
+        frame = dd.read_parquet(source, split_row_groups=split_row_groups)
+    else:
+        frame = source
+    names = {"x": columns.get("x", "x"), "y": columns.get("y", "y"),
+             "chip": columns.get("chip", "chip")}
+    for option, name in names.items():
+        if name not in frame.columns:
+            raise _missing_column(name, option, frame.columns)
+    filter_column = columns.get("filter_column", "filter")
+    if filter_column not in frame.columns and filter is None:
+        raise ValueError(f"no column {filter_column!r} in the catalog (columns:"
+                         f" {list(frame.columns)}) and no filter= given")
     meta = frame._meta.copy()
+    if filter_column in meta.columns and isinstance(meta[filter_column].dtype,
+                                                    pd.CategoricalDtype):
+        meta[filter_column] = meta[filter_column].astype(str)
     meta["X"], meta["Y"] = np.float64(0), np.float64(0)
     if wcs is not None:
         meta["ra"], meta["dec"] = np.float64(0), np.float64(0)
@@ -128,4 +309,7 @@ def correct_catalog(source, output: str | Path | None = None, *, origin: str | i
                                   meta=meta.iloc[:0], **columns)
     if output is None:
         return result
-    return result.to_parquet(str(output), compute=compute, write_index=False)
+    if not isinstance(source, (str, Path)):
+        _check_output(None, Path(output), overwrite)
+    return result.to_parquet(str(output), compute=compute, write_index=False,
+                             overwrite=overwrite and Path(output).exists())

@@ -34,7 +34,11 @@ def add_parser(subparsers) -> None:
                         "default), 1 = FITS (at 1), paper = Bellini et al. (at 0.5)")
     p.add_argument("-o", "--output", type=Path,
                    help="output table (default: INPUT stem + '_meta' + suffix)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.add_argument("--off-chip", choices=("error", "nan"), default="error",
+                   help="rows whose position is blank, NaN or off the chip: 'error' (default)"
+                        " refuses the table naming the rows; 'nan' writes NaN for X, Y there")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing output (never the input table)")
     p.set_defaults(func=run)
 
 
@@ -45,39 +49,104 @@ def _read(path: Path) -> Table:
     return Table.read(path, format=fmt) if fmt else Table.read(path)
 
 
+def _rows(mask: np.ndarray, limit: int = 10) -> str:
+    """``"rows 3, 7 (2 rows)"``: the 0-based data rows (header excluded) where ``mask``."""
+    rows = np.flatnonzero(mask)
+    shown = ", ".join(str(r) for r in rows[:limit])
+    more = f", ... ({rows.size} rows)" if rows.size > limit else ""
+    return f"row{'s' if rows.size > 1 else ''} {shown}{more}"
+
+
+def _values(table: Table, name: str, path: Path) -> np.ndarray:
+    """Column ``name`` as float64 with NaN where it is blank (masked) or NaN.
+
+    Text that is not a number raises ``ValueError`` naming the rows.
+    """
+    column = table[name]
+    mask = np.asarray(getattr(column, "mask", np.zeros(len(column), dtype=bool)), dtype=bool)
+    data = np.ma.getdata(column) if np.ma.isMaskedArray(column) else np.asarray(column)
+    if data.dtype.kind == "b":
+        raise ValueError(f"column {name!r} of {path} holds booleans; needs numbers")
+    if data.dtype.kind in "iuf":
+        values = data.astype(float)
+    else:
+        values = np.full(len(column), np.nan)
+        bad = np.zeros(len(column), dtype=bool)
+        for i, v in enumerate(data):
+            if mask[i]:
+                continue
+            try:
+                values[i] = float(v)
+            except (TypeError, ValueError):
+                bad[i] = True
+        if bad.any():
+            first = data[np.flatnonzero(bad)[0]]
+            raise ValueError(f"column {name!r} of {path}: {_rows(bad)} not a number (e.g."
+                             f" {str(first)!r})")
+    values[mask] = np.nan
+    return values
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (b.exists() and a.samefile(b))
+    except OSError:
+        return False
+
+
 def run(args: argparse.Namespace) -> int:
     table = _read(args.table)
-    for col in (args.x_column, args.y_column):
+    out = args.output or args.table.with_name(args.table.stem + "_meta" + args.table.suffix)
+    if _same_file(args.table, out):
+        raise ValueError(f"the output {out} is the input table; give another -o/--output"
+                         " (--overwrite never replaces the input)")
+    for col, flag in ((args.x_column, "--x-column"), (args.y_column, "--y-column")):
         if col not in table.colnames:
-            raise ValueError(f"column {col!r} not in {args.table} (columns: {table.colnames})")
+            raise ValueError(f"column {col!r} not in {args.table} (columns: {table.colnames});"
+                             f" name it with {flag}")
     if (args.chip is None) == (args.chip_column is None):
         raise ValueError("give exactly one of --chip or --chip-column")
+    n = len(table)
     if args.chip_column is not None:
         if args.chip_column not in table.colnames:
             raise ValueError(f"column {args.chip_column!r} not in {args.table}"
                              f" (columns: {table.colnames})")
-        chips = np.asarray(table[args.chip_column])
+        chips = _values(table, args.chip_column, args.table)
+        bad = np.isfinite(chips) & ~np.isin(chips, (1.0, 2.0))
+        if bad.any():
+            first = chips[bad][0]
+            raise ValueError(f"column {args.chip_column!r} of {args.table}: chip must be 1 or"
+                             f" 2; {_rows(bad)} hold other values (e.g. {first:g})")
     else:
-        chips = np.full(len(table), args.chip)
-    bad = ~np.isin(chips, (1, 2))
-    if bad.any():
-        raise ValueError(f"chip must be 1 or 2; row {int(np.argmax(bad))} has {chips[bad][0]!r}")
+        chips = np.full(n, float(args.chip))
     # Model input is astropy 0-based: shift from the user's convention.
     shift = to_paper_offset(args.origin) - to_paper_offset("0")
-    x = np.asarray(table[args.x_column], dtype=float) + shift
-    y = np.asarray(table[args.y_column], dtype=float) + shift
-    X, Y = np.full(len(table), np.nan), np.full(len(table), np.nan)
+    x = _values(table, args.x_column, args.table) + shift
+    y = _values(table, args.y_column, args.table) + shift
+    missing = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(chips))
+    X, Y = np.full(n, np.nan), np.full(n, np.nan)
     for chip in (1, 2):
-        sel = chips == chip
+        sel = (chips == chip) & ~missing
         if sel.any():
-            X[sel], Y[sel] = distortion_model(args.filter, chip)(x[sel], y[sel])
+            model = distortion_model(args.filter, chip, bounds_error=False)
+            X[sel], Y[sel] = model(x[sel], y[sel])
+    off = ~missing & ~(np.isfinite(X) & np.isfinite(Y))
+    if args.off_chip == "error" and (missing.any() or off.any()):
+        problems = []
+        if missing.any():
+            problems.append(f"{_rows(missing)} blank or NaN (x, y or chip)")
+        if off.any():
+            problems.append(f"{_rows(off)} outside the chip")
+        raise ValueError(f"{args.table}: {'; '.join(problems)} (data rows counted from 0);"
+                         " fix them, or pass --off-chip nan to write NaN for X, Y there")
     table["X"], table["Y"] = X, Y
     table["X"].description = "meta-frame x, Bellini et al. (2011), paper convention"
     table["Y"].description = "meta-frame y, Bellini et al. (2011), paper convention"
     table.meta["WFC3GWCS"] = f"meta frame of Bellini et al. (2011), filter {args.filter.upper()}"
-    out = args.output or args.table.with_name(args.table.stem + "_meta" + args.table.suffix)
     fmt = {".csv": "ascii.csv", ".ecsv": "ascii.ecsv"}.get(out.suffix.lower())
     table.write(out, format=fmt, overwrite=args.overwrite) if fmt else table.write(
         out, overwrite=args.overwrite)
-    print(f"wrote {len(table)} rows with X, Y (meta frame, paper convention) to {out}")
+    nan_rows = int((missing | off).sum())
+    note = f" ({nan_rows} blank/NaN/off-chip rows written as NaN)" if nan_rows else ""
+    print(f"wrote {len(table)} rows with X, Y (meta frame, paper convention) to {out}{note}")
     return 0
