@@ -4,9 +4,17 @@
   array input gives a lazy dask array output (nothing is computed until asked).
 * :func:`correct_catalog` adds meta (and, given WCSs, sky) columns to a catalog of
   ``x, y, chip, filter`` rows: a Parquet file or directory, or a dask DataFrame, written as
-  Parquet partition by partition, so the catalog never needs to fit in memory. It runs on
-  whatever dask scheduler is active (threads by default; a ``dask.distributed`` Client
-  when one exists).
+  Parquet partition by partition, one partition per Parquet row group, so the memory used
+  is bounded by the row-group size times the number of workers, not by the catalog. It
+  runs on whatever dask scheduler is active (threads by default; a ``dask.distributed``
+  Client when one exists).
+
+Measured (2 cores, a 2e7-row, 334 MB Parquet file of 20 row groups written by pyarrow's
+defaults, columns x, y, chip, filter): peak resident memory 0.68 GB on the synchronous
+scheduler and 0.95 GB on the default threaded one (20-22 s); with dask's
+``split_row_groups="infer"`` (the earlier default) the file was one partition and the peak
+4.6 GB. Bad rows are never turned into numbers: off-chip, NaN and missing positions give
+NaN, and a bad chip, filter or a missing column raises ``ValueError`` naming it.
 """
 
 from __future__ import annotations
