@@ -132,6 +132,9 @@ def _numbers(frame, name: str, option: str, partition_info=None) -> np.ndarray:
         raise ValueError(f"column {name!r} holds booleans; needs numbers")
     values = pd.to_numeric(column, errors="coerce")
     bad = np.asarray(values.isna() & column.notna())
+    if column.dtype == object:  # True/False among numbers are not numbers either
+        bad = bad | np.asarray(column.map(lambda v: isinstance(v, (bool, np.bool_))),
+                               dtype=bool)
     if bad.any():
         i = int(np.argmax(bad))
         raise ValueError(f"column {name!r}, {_where(i, partition_info)}: {_show(column.iloc[i])}"

@@ -24,7 +24,7 @@ from astropy.io import fits
 from astropy.io.fits.verify import VerifyWarning
 
 __all__ = ["WCS_KEYWORDS", "HeaderError", "check_sci_extensions", "check_wcs_keywords",
-           "open_complete"]
+           "extver", "keyword_number", "open_complete"]
 
 
 class HeaderError(ValueError):
@@ -124,6 +124,36 @@ def open_complete(path_or_hdulist) -> tuple[fits.HDUList, bool]:
     return hdulist, True
 
 
+def keyword_number(value, key: str, where: str = "", *, integer: bool = False,
+                   positive: bool = False) -> float | int:
+    """Return a header keyword's value as a finite number, or raise HeaderError naming it.
+
+    Text, booleans and non-finite values are refused (astropy would read text as 0 in a
+    WCS); ``integer`` requires a whole number, ``positive`` a value > 0.
+    """
+    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.number))
+    if ok:
+        ok = bool(np.isfinite(float(value)))
+    if ok and integer:
+        ok = float(value) == int(value)
+    if ok and positive:
+        ok = float(value) > 0
+    if not ok:
+        need = ("a positive " if positive else "a finite ") + ("integer" if integer
+                                                              else "number")
+        raise HeaderError(f"{where}: {key} = {value!r}; needs {need}")
+    return int(value) if integer else float(value)
+
+
+def extver(header: fits.Header) -> int:
+    """Return EXTVER (1 if absent); anything but a positive integer raises HeaderError."""
+    value = header.get("EXTVER", 1)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise HeaderError(f"extension {header.get('EXTNAME', '?')!r}: EXTVER = {value!r};"
+                          " needs a positive integer (1, 2, ...)")
+    return int(value)
+
+
 def check_sci_extensions(exts: Sequence[tuple[str, int]], ccdchips: Iterable[int] = (),
                          where: str = "") -> None:
     """Refuse duplicated SCI extensions (same EXTVER) and duplicated CCDCHIPs.
@@ -153,7 +183,7 @@ def check_wcs_keywords(header: fits.Header, where: str = "") -> None:
     astropy.wcs reads an unconvertible value (``CRVAL1 = 'abc'``) as 0 and a missing CD
     element as 0 (with a ``FITSFixedWarning`` at most): a WCS many arcminutes off. Here
     each of :data:`WCS_KEYWORDS` must be present, a number (not text or a boolean) and
-    finite.
+    finite, and CRVAL2 (a declination) within [-90, 90].
     """
     missing = [k for k in WCS_KEYWORDS if k not in header]
     if missing:
@@ -166,3 +196,6 @@ def check_wcs_keywords(header: fits.Header, where: str = "") -> None:
                               " (degrees for CRVAL, pixels for CRPIX, degrees/pixel for CD)")
         if not np.isfinite(float(value)):
             raise HeaderError(f"{where}: {key} = {value!r} is not finite")
+    if not -90.0 <= float(header["CRVAL2"]) <= 90.0:
+        raise HeaderError(f"{where}: CRVAL2 = {header['CRVAL2']!r}; a declination needs"
+                          " -90 <= CRVAL2 <= 90 (degrees)")

@@ -208,6 +208,13 @@ def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
     Returns
     -------
     PointingFit
+
+    Raises
+    ------
+    ValueError
+        For groups of different sizes or fewer than 3 finite positions.
+    PointingFitError
+        If the fit diverges (sky positions that are not one pointing's).
     """
     if len(meta) != len(sky) or not meta:
         raise ValueError("meta and sky need the same, non-zero number of groups")
@@ -248,6 +255,11 @@ def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
         k = math.hypot(a, b)
         orientation = math.degrees(math.atan2(b, a))
         ra0, dec0 = tangent_to_world(pointing)(tx, ty)
+        if not all(math.isfinite(float(v)) for v in (a, b, tx, ty, ra0, dec0)) or k == 0:
+            raise PointingFitError(
+                f"the pointing fit diverged at pass {passes} (the sky positions span"
+                f" {float(np.ptp(dec)):.3g} deg in Dec, far more than one exposure): the"
+                " sky positions do not come from one WFC3/UVIS pointing (check CRVAL, CD)")
         pointing = Pointing(float(ra0), float(dec0), orientation, vafactor=vafactor,
                             scale_ratio=k / nominal, reference=reference)
         if math.hypot(tx, ty) < _CONVERGED_ARCSEC:

@@ -25,7 +25,14 @@ from gwcs import WCS
 
 from ..distortion import distortion_model
 from ..solution import FILTERS
-from .checks import HeaderError, check_sci_extensions, check_wcs_keywords, open_complete
+from .checks import (
+    HeaderError,
+    check_sci_extensions,
+    check_wcs_keywords,
+    extver,
+    keyword_number,
+    open_complete,
+)
 from .fit import PointingFit, check_pointing_fit, fit_pointing
 from .pipeline import build_wcs
 from .pointing import REFERENCE_META, Pointing
@@ -156,7 +163,7 @@ def _ext_key(ext) -> tuple[str, int] | int:
 
 def sci_extensions(hdulist: fits.HDUList) -> list[tuple[str, int]]:
     """Return ``[("SCI", 1), ("SCI", 2), ...]``: the SCI image extensions present."""
-    exts = [("SCI", int(h.header.get("EXTVER", 1))) for h in hdulist[1:]
+    exts = [("SCI", extver(h.header)) for h in hdulist[1:]
             if str(h.header.get("EXTNAME", "")).strip().upper() == "SCI"]
     if not exts:
         raise HeaderError("no SCI extension found; needs a WFC3/UVIS _flt/_flc file with SCI"
@@ -219,7 +226,8 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     binning = {k: _value(primary, header, k, 1) for k in ("BINAXIS1", "BINAXIS2")}
     binning.update({k: _value(primary, header, k, 1.0) for k in ("LTM1_1", "LTM2_2")})
     expected = {"BINAXIS1": 1, "BINAXIS2": 1, "LTM1_1": 1.0, "LTM2_2": 1.0}
-    if any(float(binning[k]) != v for k, v in expected.items()):
+    binning = {k: keyword_number(v, k, where) for k, v in binning.items()}
+    if any(binning[k] != v for k, v in expected.items()):
         found = ", ".join(f"{k} = {binning[k]}" for k in expected)
         raise HeaderError(f"{where}: binned data ({found});"
                           " the solution needs unbinned pixels (BINAXIS1 = BINAXIS2 = 1,"
@@ -243,31 +251,34 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     ccdchip = header.get("CCDCHIP", primary.get("CCDCHIP"))
     if ccdchip not in (1, 2):
         raise HeaderError(f"{where}: CCDCHIP = {ccdchip!r}; needs 1 (UVIS1) or 2 (UVIS2)")
-    naxis = int(header.get("NAXIS", 0))
+    naxis = keyword_number(header.get("NAXIS", 0), "NAXIS", where, integer=True)
     if naxis != 2:
         raise HeaderError(f"{where}: NAXIS = {naxis}; needs a 2-D image")
-    data_shape = (int(header["NAXIS2"]), int(header["NAXIS1"]))
-    shape = (int(_value(primary, header, "SIZAXIS2", data_shape[0])),
-             int(_value(primary, header, "SIZAXIS1", data_shape[1])))
+    data_shape = tuple(keyword_number(header.get(k), k, where, integer=True, positive=True)
+                       for k in ("NAXIS2", "NAXIS1"))
+    shape = tuple(keyword_number(_value(primary, header, f"SIZAXIS{i}", n), f"SIZAXIS{i}",
+                                 where, integer=True, positive=True)
+                  for i, n in ((2, data_shape[0]), (1, data_shape[1])))
     if data_shape[0] > shape[0] or data_shape[1] > shape[1]:
         raise HeaderError(f"{where}: NAXIS2 x NAXIS1 = {data_shape} exceeds SIZAXIS2 x"
                           f" SIZAXIS1 = {shape} (overscan present, e.g. a _raw file);"
                           " needs a calibrated _flt/_flc image")
-    ltv = (float(header.get("LTV1", 0.0)), float(header.get("LTV2", 0.0)))
+    ltv = tuple(keyword_number(header.get(k, 0.0), k, where) for k in ("LTV1", "LTV2"))
     try:
         shape, ltv = check_image_geometry(shape, ltv)
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
     _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
     check_wcs_keywords(header, where)  # after astropy's own warnings were shown
-    vafactor = float(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)))
+    vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
+                              "VAFACTOR", where, positive=True)
     orientat = header.get("ORIENTAT")
     return ChipHeader(
-        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), int(header.get("EXTVER", 1))),
+        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
         filter=chosen, header_filter=header_filter, chip=2 if ccdchip == 1 else 1,
         ccdchip=int(ccdchip), vafactor=vafactor, ltv=ltv, shape=shape, data_shape=data_shape,
         wcsname=str(header.get("WCSNAME", "")).strip(),
-        orientat=None if orientat is None else float(orientat),
+        orientat=None if orientat is None else keyword_number(orientat, "ORIENTAT", where),
     )
 
 
@@ -360,6 +371,11 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
             x, y = chip_grid(c, step)
             metas.append(_chip_meta(c, x, y))
             ra, dec = _header_wcs(hdulist, c.ext).all_pix2world(x, y, 0)
+            bad = ~(np.isfinite(ra) & np.isfinite(dec))
+            if bad.any():
+                raise HeaderError(f"{c.label}: the header's WCS gives no sky position for"
+                                  f" {int(bad.sum())} of {bad.size} pixels of the image"
+                                  " (check CRVAL, CRPIX, CD and the SIP keywords)")
             skies.append((ra, dec))
     finally:
         if close:
