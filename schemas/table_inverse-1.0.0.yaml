@@ -42,6 +42,14 @@ allOf:
         description: Output for such points when `bounds_error` is false.
         type: number
         default: .nan
+      # transform-1.4.0's own properties: without them listed, additionalProperties: false
+      # would refuse them.
+      name: {type: string}
+      inverse: {}
+      bounding_box: {}
+      fixed: {type: object}
+      bounds: {type: object}
+      input_units_equivalencies: {type: object}
       inputs:
         type: array
         minItems: 2
@@ -51,4 +59,5 @@ allOf:
         minItems: 2
         maxItems: 2
     required: [table]
+    additionalProperties: false
 ...

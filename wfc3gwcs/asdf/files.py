@@ -6,26 +6,31 @@ A file holds one object under a key of the ASDF tree that says what it is:
 * ``wcs``: a :class:`gwcs.wcs.WCS` (gwcs's own tag, as gwcs and jwst write it);
 * ``model``: any ``astropy.modeling`` model, e.g. :func:`wfc3gwcs.distortion_model`.
 
-Writes are atomic: the file is written to a temporary file in the target's directory and
-moved into place with :func:`os.replace` (or hard-linked when not overwriting), so a
-failure never leaves a partial file behind, neither at the target nor as a temporary.
+Writes are atomic (:func:`wfc3gwcs._atomic.atomic_write`): the file is written to a
+temporary file in the target's directory, fsynced and moved into place, so a failure never
+leaves a partial file behind, neither at the target nor as a temporary (the temporary files
+of a writer killed outright are removed by the next save of the same file).
 Reads validate the tree against every schema (asdf 6 does not by default), turn
 conversion failures into errors, and refuse tags this version of wfc3gwcs does not know.
 """
 
 from __future__ import annotations
 
-import contextlib
+import mmap
 import os
-import tempfile
+import struct
 import warnings
 from pathlib import Path
 from typing import Any
 
 import asdf
+import numpy as np
+import yaml
+from asdf import constants
 from asdf.exceptions import AsdfConversionWarning, ValidationError
 from asdf.tagged import Tagged
 
+from .._atomic import atomic_write
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "FileFormatError", "load", "save"]
@@ -83,32 +88,10 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> 
         If ``obj`` cannot be serialised (e.g. a table with NaN values); no file is left
         behind.
     """
-    path = Path(path)
     key = _key_for(obj)
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; pass overwrite=True (command line:"
-                              " --overwrite) to replace it")
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            asdf.AsdfFile({key: obj}).write_to(stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        if overwrite:
-            os.replace(tmp, path)
-        else:
-            os.link(tmp, path)  # fails if path appeared meanwhile: never clobbers
-            tmp.unlink()
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    return path
+    return atomic_write(path, lambda stream: asdf.AsdfFile({key: obj}).write_to(stream),
+                        overwrite=overwrite,
+                        hint="pass overwrite=True (command line: --overwrite)")
 
 
 def _unknown_tags(node: Any, found: list[str]) -> list[str]:
@@ -148,6 +131,65 @@ def _explain_tag(tag: str) -> str:
     return f"unknown tag {tag!r}: no installed asdf extension handles it"
 
 
+#: Block header after the 6-byte boilerplate (magic, header size), ASDF standard 1.6:
+#: flags, compression, allocated, used and data sizes, MD5 checksum (big-endian).
+_BLOCK_HEADER = struct.Struct(">I4sQQQ16s")
+
+
+def check_blocks(path: str | os.PathLike[str]) -> int:
+    """Check the binary blocks of the ASDF file ``path`` against its size; return their count.
+
+    Every block must lie inside the file (``allocated_size`` and ``used_size`` within what
+    is left, ``used_size <= allocated_size``, ``data_size == used_size`` when
+    uncompressed), so a corrupted or truncated file is refused before anything is read
+    into memory (asdf would otherwise try to allocate what a broken header claims).
+
+    Raises
+    ------
+    FileFormatError
+        Naming the block, what it claims and what the file holds.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    if size == 0:
+        raise FileFormatError(f"{path}: the file is empty, not an ASDF file")
+    with open(path, "rb") as stream, mmap.mmap(stream.fileno(), 0,
+                                               access=mmap.ACCESS_READ) as data:
+        # The YAML tree is UTF-8 text, which never holds the byte 0xd3 followed by ASCII,
+        # so the first magic is the first block.
+        offset = data.find(constants.BLOCK_MAGIC)
+        count = 0
+        boiler = constants.BLOCK_HEADER_BOILERPLATE_SIZE
+        while offset >= 0 and data[offset:offset + 4] == constants.BLOCK_MAGIC:
+            where = f"binary block {count} (at byte {offset})"
+            if offset + boiler > size:
+                raise FileFormatError(f"{path}: {where} is cut off: the file is truncated")
+            (header_size,) = struct.unpack(">H", data[offset + 4:offset + boiler])
+            start = offset + boiler + header_size
+            if header_size < _BLOCK_HEADER.size or start > size:
+                raise FileFormatError(f"{path}: {where} has a header of {header_size} bytes"
+                                      f" (needs {_BLOCK_HEADER.size}) or is cut off: the file"
+                                      " is truncated or corrupted")
+            flags, compression, allocated, used, data_size, _ = _BLOCK_HEADER.unpack(
+                data[offset + boiler:offset + boiler + _BLOCK_HEADER.size])
+            left = size - start
+            streamed = bool(flags & constants.BLOCK_FLAG_STREAMED)
+            if not streamed:
+                if used > allocated or allocated > left:
+                    raise FileFormatError(
+                        f"{path}: {where} claims {max(used, allocated)} bytes but only {left}"
+                        " bytes follow its header: the file is truncated or corrupted")
+                if compression == b"\0\0\0\0" and data_size != used:
+                    raise FileFormatError(
+                        f"{path}: {where} claims {data_size} bytes of data but holds {used}"
+                        " (uncompressed): the file is corrupted")
+            count += 1
+            if streamed:
+                break
+            offset = start + allocated
+    return count
+
+
 def load(path: str | os.PathLike[str]) -> Any:
     """Read the object stored by :func:`save` (or another tool) in the ASDF file ``path``.
 
@@ -176,9 +218,17 @@ def load(path: str | os.PathLike[str]) -> Any:
         config.validate_on_read = True
         config.warn_on_failed_conversion = False
         config.lazy_tree = False
+        blocks = check_blocks(path)
         try:
-            with asdf.open(path, lazy_load=False, memmap=False) as af:
+            with asdf.open(path, lazy_load=False, memmap=False,
+                           validate_checksums=True) as af:
                 tree = dict(af.tree)
+        except yaml.YAMLError as exc:
+            raise FileFormatError(f"{path}: the ASDF tree is not valid YAML: {exc}") from exc
+        except IndexError as exc:
+            raise FileFormatError(f"{path}: the tree refers to a binary block the file does"
+                                  f" not hold (it holds {blocks}): the file is truncated"
+                                  ) from exc
         except ValidationError as exc:
             where = "/".join(str(p) for p in exc.absolute_path) or "(root)"
             tag = getattr(exc.instance, "_tag", None)
@@ -187,13 +237,16 @@ def load(path: str | os.PathLike[str]) -> Any:
                 raise FileFormatError(f"{path}: {_explain_tag(tag)} (at {where})") from exc
             raise FileFormatError(f"{path}: schema validation failed at {where}:"
                                   f" {exc.message}") from exc
-        except (ValueError, TypeError, KeyError) as exc:
-            # A node with an unknown tag stays a raw dict, and its parent's converter
-            # then fails: name the unknown tag, the cause, rather than the symptom.
-            unknown = _unrecognised(caught)
-            if unknown:
-                raise FileFormatError(f"{path}: {_explain_tag(unknown[0])} ({exc})") from exc
-            raise FileFormatError(f"{path}: {exc}") from exc
+        except ValueError as exc:
+            if "checksum" in str(exc):
+                raise FileFormatError(f"{path}: a binary block does not match its checksum"
+                                      f" (the data were changed or damaged): {exc}") from exc
+            raise _conversion_error(path, caught, exc) from exc
+        except (TypeError, KeyError) as exc:
+            raise _conversion_error(path, caught, exc) from exc
+        except (MemoryError, OverflowError) as exc:
+            raise FileFormatError(f"{path}: a size in the file is impossibly large ({exc}):"
+                                  " the file is corrupted") from exc
     unknown = _unrecognised(caught) + _unknown_tags(tree, [])
     if unknown:
         raise FileFormatError(f"{path}: {_explain_tag(unknown[0])}")
@@ -208,7 +261,91 @@ def load(path: str | os.PathLike[str]) -> Any:
             f"{path}: expected exactly one of the keys {list(KEYS)} in the ASDF tree, found"
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
+    check_inverse_tables(tree[keys[0]], path)
     return _restore(tree[keys[0]])
+
+
+def _conversion_error(path: Path, caught: list[warnings.WarningMessage],
+                      exc: Exception) -> FileFormatError:
+    # A node with an unknown tag stays a raw dict, and its parent's converter then
+    # fails: name the unknown tag, the cause, rather than the symptom.
+    unknown = _unrecognised(caught)
+    if unknown:
+        return FileFormatError(f"{path}: {_explain_tag(unknown[0])} ({exc})")
+    return FileFormatError(f"{path}: {exc}")
+
+
+def _models_in(obj: Any):
+    """Yield every astropy model in ``obj`` (a model, WCS, mapping or list of them)."""
+    from astropy.modeling import CompoundModel, Model
+    from gwcs import WCS
+
+    if isinstance(obj, WCS):
+        for step in obj.pipeline:
+            if step.transform is not None:
+                yield from _models_in(step.transform)
+    elif isinstance(obj, dict):
+        for value in obj.values():
+            yield from _models_in(value)
+    elif isinstance(obj, list):
+        for value in obj:
+            yield from _models_in(value)
+    elif isinstance(obj, Model):
+        yield obj
+        if isinstance(obj, CompoundModel):
+            yield from _models_in(obj.left)
+            yield from _models_in(obj.right)
+        if obj._user_inverse is not None:
+            yield from _models_in(obj._user_inverse)
+
+
+def check_inverse_tables(obj: Any, path: str | os.PathLike[str] = "") -> None:
+    """Refuse a step inverse that does not invert its own forward step.
+
+    A ``table_inverse`` solves ``x + T(x) = u`` with the table it names, a
+    ``polynomial_inverse`` ``u + P(u) = xc`` with the polynomial it names; written by this
+    package they are YAML aliases of the forward step's own models. A file whose inverse
+    names another table or polynomial than its forward step's (a writer that changed one
+    of them) would give positions that do not round-trip.
+
+    Raises
+    ------
+    FileFormatError
+        Naming the model and the largest difference, in pixels (tables) or the
+        coefficients (polynomials).
+    """
+    from ..models.inverse import PolynomialInverse, TableInverse
+
+    for model in _models_in(obj):
+        inverse = model._user_inverse
+        if not isinstance(inverse, (TableInverse, PolynomialInverse)):
+            continue
+        where = f"{path}: model {model.name!r}"
+        forward = getattr(model, "right", None) if getattr(model, "op", None) == "+" else None
+        if isinstance(inverse, TableInverse):
+            table = inverse.table
+            if forward is table:
+                continue
+            if forward is None or not hasattr(forward, "table_x") or table.grid != forward.grid:
+                raise FileFormatError(f"{where}: its table_inverse does not invert a look-up"
+                                      " table step with the same grid: the file is"
+                                      " inconsistent")
+            diff = max(float(np.max(np.abs(table.table_x - forward.table_x))),
+                       float(np.max(np.abs(table.table_y - forward.table_y))))
+            if diff != 0.0 or np.isnan(diff):
+                raise FileFormatError(
+                    f"{where}: the inverse's look-up table differs from the forward step's by"
+                    f" up to {diff:.3g} px: the file is inconsistent (an inverse must invert"
+                    " its own forward model)")
+            continue
+        if forward is inverse.polynomial:
+            continue
+        same = (forward is not None and forward.param_names == inverse.polynomial.param_names
+                and np.array_equal(forward.parameters, inverse.polynomial.parameters))
+        if not same:
+            raise FileFormatError(
+                f"{where}: the inverse's polynomial is not the forward step's: the file is"
+                " inconsistent (an inverse must invert its own forward model)")
 
 
 def _restore(obj: Any) -> Any:

@@ -14,14 +14,12 @@ registered on install).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import tempfile
 from pathlib import Path
 
 import asdf
 
 from .. import __version__
+from .._atomic import atomic_write
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
 from ._many import add_solution_argument, exit_code, images, load_solution, run_many, stem
 
@@ -49,6 +47,10 @@ def add_parser(subparsers) -> None:
     p.add_argument("--filter", help="use this filter's solution instead of the header's FILTER")
     p.add_argument("--nearest-filter", action="store_true",
                    help="if FILTER has no solution, use the nearest filter in wavelength")
+    p.add_argument("--accept-bad-fit", action="store_true",
+                   help="write the WCS even if the pointing fit to the header is worse than"
+                        " 0.5 px rms or its scale more than 1e-3 off nominal (default: refuse;"
+                        " real headers fit at 0.02-0.03 px)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: on a terminal with 5+ images)")
@@ -61,24 +63,9 @@ def default_output(image: Path) -> Path:
 
 
 def write_tree(tree: dict, path: Path, *, overwrite: bool = False) -> Path:
-    """Write ``tree`` to the ASDF file ``path`` atomically (temporary file, then rename)."""
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists; pass --overwrite to replace it")
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            asdf.AsdfFile(tree).write_to(stream)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
-    return path
+    """Write ``tree`` to the ASDF file ``path`` atomically (see :mod:`wfc3gwcs._atomic`)."""
+    return atomic_write(path, lambda stream: asdf.AsdfFile(tree).write_to(stream),
+                        overwrite=overwrite, hint="pass --overwrite")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -101,7 +88,8 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
         raise ValueError("the output must not be the input image")
     exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
                                  filter=args.filter, use_nearest_filter=args.nearest_filter,
-                                 solution=solution)
+                                 solution=solution,
+                                 bad_fit="warn" if args.accept_bad_fit else "raise")
     tree = {
         "wcs": exposure.wcs,
         "pointing_fit": exposure.fit.as_dict(),

@@ -15,20 +15,26 @@ from __future__ import annotations
 import logging
 import os
 import re
-import warnings
 from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 from astropy.io import fits
 from astropy.wcs import WCS as FitsWCS
-from astropy.wcs import FITSFixedWarning
 from gwcs import WCS
 
 from ..distortion import distortion_model
 from ..solution import FILTERS, Solution
 from ..solutions import SolutionLike, solution_for
-from .fit import PointingFit, fit_pointing
+from .checks import (
+    HeaderError,
+    check_sci_extensions,
+    check_wcs_keywords,
+    extver,
+    keyword_number,
+    open_complete,
+)
+from .fit import PointingFit, check_pointing_fit, fit_pointing
 from .pipeline import build_wcs
 from .pointing import REFERENCE_META, Pointing
 from .transforms import check_image_geometry
@@ -58,10 +64,6 @@ PathOrHDUList = str | os.PathLike | fits.HDUList
 
 #: An extension: index, ``(EXTNAME, EXTVER)`` or ``"SCI,1"``.
 ExtSpec = int | tuple[str, int] | str
-
-
-class HeaderError(ValueError):
-    """A FITS header the Bellini et al. (2011) solution cannot be applied to."""
 
 
 def bundled_exposure_path() -> str:
@@ -146,12 +148,7 @@ class ChipHeader:
 
 
 def _open(path_or_hdulist: PathOrHDUList) -> tuple[fits.HDUList, bool]:
-    if isinstance(path_or_hdulist, fits.HDUList):
-        return path_or_hdulist, False
-    if isinstance(path_or_hdulist, (str, os.PathLike)):
-        return fits.open(path_or_hdulist, mode="readonly"), True
-    raise TypeError(f"expected a path or an astropy.io.fits.HDUList, got"
-                    f" {type(path_or_hdulist).__name__}")
+    return open_complete(path_or_hdulist)
 
 
 def _ext_key(ext) -> tuple[str, int] | int:
@@ -167,11 +164,12 @@ def _ext_key(ext) -> tuple[str, int] | int:
 
 def sci_extensions(hdulist: fits.HDUList) -> list[tuple[str, int]]:
     """Return ``[("SCI", 1), ("SCI", 2), ...]``: the SCI image extensions present."""
-    exts = [("SCI", int(h.header.get("EXTVER", 1))) for h in hdulist[1:]
+    exts = [("SCI", extver(h.header)) for h in hdulist[1:]
             if str(h.header.get("EXTNAME", "")).strip().upper() == "SCI"]
     if not exts:
         raise HeaderError("no SCI extension found; needs a WFC3/UVIS _flt/_flc file with SCI"
                           " image extensions")
+    check_sci_extensions(exts, where=hdulist.filename() or "HDUList")
     return exts
 
 
@@ -229,7 +227,8 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     binning = {k: _value(primary, header, k, 1) for k in ("BINAXIS1", "BINAXIS2")}
     binning.update({k: _value(primary, header, k, 1.0) for k in ("LTM1_1", "LTM2_2")})
     expected = {"BINAXIS1": 1, "BINAXIS2": 1, "LTM1_1": 1.0, "LTM2_2": 1.0}
-    if any(float(binning[k]) != v for k, v in expected.items()):
+    binning = {k: keyword_number(v, k, where) for k, v in binning.items()}
+    if any(binning[k] != v for k, v in expected.items()):
         found = ", ".join(f"{k} = {binning[k]}" for k in expected)
         raise HeaderError(f"{where}: binned data ({found});"
                           " the solution needs unbinned pixels (BINAXIS1 = BINAXIS2 = 1,"
@@ -253,43 +252,45 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     ccdchip = header.get("CCDCHIP", primary.get("CCDCHIP"))
     if ccdchip not in (1, 2):
         raise HeaderError(f"{where}: CCDCHIP = {ccdchip!r}; needs 1 (UVIS1) or 2 (UVIS2)")
-    naxis = int(header.get("NAXIS", 0))
+    naxis = keyword_number(header.get("NAXIS", 0), "NAXIS", where, integer=True)
     if naxis != 2:
         raise HeaderError(f"{where}: NAXIS = {naxis}; needs a 2-D image")
-    data_shape = (int(header["NAXIS2"]), int(header["NAXIS1"]))
-    shape = (int(_value(primary, header, "SIZAXIS2", data_shape[0])),
-             int(_value(primary, header, "SIZAXIS1", data_shape[1])))
+    data_shape = tuple(keyword_number(header.get(k), k, where, integer=True, positive=True)
+                       for k in ("NAXIS2", "NAXIS1"))
+    shape = tuple(keyword_number(_value(primary, header, f"SIZAXIS{i}", n), f"SIZAXIS{i}",
+                                 where, integer=True, positive=True)
+                  for i, n in ((2, data_shape[0]), (1, data_shape[1])))
     if data_shape[0] > shape[0] or data_shape[1] > shape[1]:
         raise HeaderError(f"{where}: NAXIS2 x NAXIS1 = {data_shape} exceeds SIZAXIS2 x"
                           f" SIZAXIS1 = {shape} (overscan present, e.g. a _raw file);"
                           " needs a calibrated _flt/_flc image")
-    ltv = (float(header.get("LTV1", 0.0)), float(header.get("LTV2", 0.0)))
+    ltv = tuple(keyword_number(header.get(k, 0.0), k, where) for k in ("LTV1", "LTV2"))
     try:
         shape, ltv = check_image_geometry(shape, ltv)
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
     _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
-    vafactor = float(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)))
+    check_wcs_keywords(header, where)  # after astropy's own warnings were shown
+    vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
+                              "VAFACTOR", where, positive=True)
     orientat = header.get("ORIENTAT")
     return ChipHeader(
-        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), int(header.get("EXTVER", 1))),
+        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
         filter=chosen, header_filter=header_filter, chip=2 if ccdchip == 1 else 1,
         ccdchip=int(ccdchip), vafactor=vafactor, ltv=ltv, shape=shape, data_shape=data_shape,
         wcsname=str(header.get("WCSNAME", "")).strip(),
-        orientat=None if orientat is None else float(orientat),
+        orientat=None if orientat is None else keyword_number(orientat, "ORIENTAT", where),
     )
 
 
 def _header_wcs(hdulist: fits.HDUList, ext, where: str = "") -> FitsWCS:
     header = hdulist[ext].header
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FITSFixedWarning)
-        try:
-            w = FitsWCS(header, hdulist)
-        except Exception as exc:  # astropy raises several types for broken WCSs
-            raise HeaderError(f"{where}: the header's WCS cannot be read ({exc}); needs a"
-                              " celestial WCS (CTYPE RA---TAN/DEC--TAN, CRVAL, CRPIX, CD)"
-                              ) from exc
+    try:  # astropy's FITSFixedWarnings (a keyword it could not read, ...) are shown
+        w = FitsWCS(header, hdulist)
+    except Exception as exc:  # astropy raises several types for broken WCSs
+        raise HeaderError(f"{where}: the header's WCS cannot be read ({exc}); needs a"
+                          " celestial WCS (CTYPE RA---TAN/DEC--TAN, CRVAL, CRPIX, CD)"
+                          ) from exc
     if not w.has_celestial or w.naxis != 2:
         found = [header.get(f"CTYPE{i}", "(none)") for i in (1, 2)]
         raise HeaderError(f"{where}: no celestial WCS in the header (CTYPE1, CTYPE2 ="
@@ -332,7 +333,7 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
                           exts: list[ExtSpec] | None = None, *, fix_scale: bool = False,
                           step: int = FIT_STEP, reference: tuple[float, float] = REFERENCE_META,
                           filter: str | None = None, use_nearest_filter: bool = False,
-                          solution: SolutionLike = None
+                          solution: SolutionLike = None, bad_fit: str = "raise"
                           ) -> tuple[PointingFit, list[ChipHeader]]:
     """Fit one pointing to the header WCSs of the SCI extensions of an exposure, jointly.
 
@@ -352,16 +353,31 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
         See :func:`read_chip_header`.
     solution : Solution, mapping {chip: Solution} or ASDF path, optional
         Your own solution instead of the bundled one (see :mod:`wfc3gwcs.solutions`).
+    bad_fit : {"raise", "warn"}
+        A fit worse than :data:`~wfc3gwcs.wcs.fit.MAX_FIT_RMS_PX` (0.5 px rms, overall or
+        on one chip) or a fitted scale more than
+        :data:`~wfc3gwcs.wcs.fit.MAX_SCALE_OFFSET` (1e-3) off nominal raises
+        :class:`~wfc3gwcs.wcs.fit.PointingFitError` (default) or only warns.
 
     Returns
     -------
     (PointingFit, list of ChipHeader)
+
+    Raises
+    ------
+    HeaderError
+        For a broken file or header (see :func:`read_chip_header`), two SCI extensions
+        with the same EXTVER or the same CCDCHIP.
+    PointingFitError
+        For a poor fit (unless ``bad_fit="warn"``).
     """
     hdulist, close = _open(path_or_hdulist)
     try:
         exts = sci_extensions(hdulist) if exts is None else list(exts)
         chips = [read_chip_header(hdulist, e, filter=filter,
                                   use_nearest_filter=use_nearest_filter) for e in exts]
+        check_sci_extensions([c.ext for c in chips], [c.ccdchip for c in chips],
+                             where=hdulist.filename() or "HDUList")
         vafs = {c.vafactor for c in chips}
         if len(vafs) > 1:
             log.warning("VAFACTOR differs between extensions %s; using the first", vafs)
@@ -370,12 +386,20 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
             x, y = chip_grid(c, step)
             metas.append(_chip_meta(c, x, y, chip_solution(c, solution)))
             ra, dec = _header_wcs(hdulist, c.ext).all_pix2world(x, y, 0)
+            bad = ~(np.isfinite(ra) & np.isfinite(dec))
+            if bad.any():
+                raise HeaderError(f"{c.label}: the header's WCS gives no sky position for"
+                                  f" {int(bad.sum())} of {bad.size} pixels of the image"
+                                  " (check CRVAL, CRPIX, CD and the SIP keywords)")
             skies.append((ra, dec))
     finally:
         if close:
             hdulist.close()
     fit = fit_pointing(metas, skies, vafactor=chips[0].vafactor, fix_scale=fix_scale,
                        reference=reference, labels=[c.label for c in chips])
+    name = os.fspath(path_or_hdulist) if isinstance(path_or_hdulist, (str, os.PathLike)) else (
+        path_or_hdulist.filename() or "HDUList")
+    check_pointing_fit(fit, bad_fit=bad_fit, where=name)
     return fit, chips
 
 
@@ -407,6 +431,7 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
                       reference: tuple[float, float] = REFERENCE_META,
                       filter: str | None = None, use_nearest_filter: bool = False,
                       pointing: Pointing | None = None, solution: SolutionLike = None,
+                      bad_fit: str = "raise",
                       progress: bool | None = None):
     """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure (or of many).
 
@@ -423,6 +448,12 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
     ``{1: Solution, 2: Solution}``, or an ASDF file saved by :func:`wfc3gwcs.save`) replaces
     the bundled solution for both the fit and the WCSs; a solution for another filter or
     chip than the header's is refused with a message naming both.
+
+    Every SCI extension the file holds is used; a truncated or damaged file, duplicated
+    extensions or chips, a missing or unreadable WCS keyword, and a fit worse than 0.5 px
+    rms (or a scale more than 1e-3 off nominal; ``bad_fit="warn"`` downgrades these two
+    to a :class:`~wfc3gwcs.wcs.fit.PointingFitWarning`) raise :class:`HeaderError` or
+    :class:`~wfc3gwcs.wcs.fit.PointingFitError` (see :func:`fit_exposure_pointing`).
     """
     from ..solutions import solutions_by_chip
     from .batch import is_many, run_batch
@@ -433,7 +464,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
             lambda item: wcs_from_exposure(item, fix_scale=fix_scale, step=step,
                                            reference=reference, filter=filter,
                                            use_nearest_filter=use_nearest_filter,
-                                           pointing=pointing, solution=solution),
+                                           pointing=pointing, solution=solution,
+                                           bad_fit=bad_fit),
             path_or_hdulist, progress=progress, what="wcs_from_exposure")
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
@@ -443,7 +475,7 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
     fit, chips = fit_exposure_pointing(path_or_hdulist, fix_scale=fix_scale, step=step,
                                        reference=reference, filter=filter,
                                        use_nearest_filter=use_nearest_filter,
-                                       solution=solution)
+                                       solution=solution, bad_fit=bad_fit)
     use = fit.pointing if pointing is None else pointing
     out, notes = {}, []
     for c in chips:
