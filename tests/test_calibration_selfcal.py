@@ -69,7 +69,9 @@ def test_meta_frame_with_recovered_chip_linear_terms(result, sim):
 def test_table_values_where_cells_hold_100_stars(result, sim, chip):
     well = result.counts[chip] >= 100
     assert well.sum() > 500  # most of the 684 cells
-    sol, truth = result.solutions[chip], sim.truth[chip]
+    # The truth is in the canonical gauge (tables orthogonal to the cubics); the fit keeps
+    # the initial (released) tables' cubic content, so compare in the same gauge.
+    sol, truth = normalise_gauge(result.solutions[chip]), sim.truth[chip]
     for name in ("table_x", "table_y"):
         err = (getattr(sol, name) - getattr(truth, name))[well]
         assert np.sqrt(np.mean(err**2)) <= 0.005, (name, np.sqrt(np.mean(err**2)))
@@ -93,7 +95,9 @@ def test_result_is_usable_and_diagnosed(result, sim):
         assert sol.table_origin == "fitted"
         assert sol.a[0] == 0.0 and sol.a[1] == 0.0
         assert result.counts[chip].shape == (18, 38)
-        np.testing.assert_array_equal(result.refused[chip], result.counts[chip] < 30)
+        # counts are after clipping: never more than the stars in the cell (refused cells:
+        # fewer than min_stars before clipping, so fewer after it too).
+        assert np.all(result.counts[chip][result.refused[chip]] < 30)
         model = wfc3gwcs.distortion_model("F606W", chip, solution=sol)
         X, Y = model([100.0, 2047.5], [100.0, 1023.5])
         xi, yi = model.inverse(X, Y)
@@ -124,11 +128,30 @@ def test_rotations_of_the_exposures_are_recovered(result, sim):
 REMOVE = {1: "conformal", 2: "affine"}
 
 
-def test_paper_solution_is_a_fixed_point_noiseless():
-    # Truth = bundled solution (zero tables), no noise: starting from it, the iteration
-    # must stay there (tables, polynomial and chip[2] terms).
+def test_released_solution_is_a_fixed_point_noiseless():
+    # Truth = the bundled released solution (real tables, polynomial at the table-corrected
+    # position), no noise: starting from it, the iteration must stay there (tables,
+    # polynomial and chip[2] terms) to < 0.001 px everywhere.
     cfg = SimulationConfig.small(n_stars=40000, table_amplitude=0.0).noiseless()
     sim = simulate(cfg)
+    released = {c: wfc3gwcs.bundled_solution("F606W", c) for c in (1, 2)}
+    assert all(sim.truth[c] == released[c] for c in (1, 2))
+    assert all(s.table_origin == "released" and s.table_x.any() for s in released.values())
+    res = self_calibrate(sim.catalogs, initial=released, min_stars=10)
+    for chip in (1, 2):
+        diff = compare_corrections(res.solutions[chip], released[chip], step=16,
+                                   remove=REMOVE[chip])
+        assert max(diff["max_x"], diff["max_y"]) < 0.001, diff
+    meta = compare_corrections([res.solutions[1], res.solutions[2]],
+                               [released[1], released[2]], step=16, meta=True)
+    assert max(meta["max_x"], meta["max_y"]) < 0.001, meta
+
+
+def test_paper_solution_is_a_fixed_point_noiseless():
+    # The paper's printed numbers (zero tables), evaluated in the released form, too.
+    cfg = SimulationConfig.small(n_stars=40000, table_amplitude=0.0, source="paper")
+    sim = simulate(cfg.noiseless())
+    assert not sim.truth[1].table_x.any()
     res = self_calibrate(sim.catalogs, initial=sim.truth, min_stars=10)
     for chip in (1, 2):
         diff = compare_corrections(res.solutions[chip], sim.truth[chip], step=16,
@@ -183,12 +206,19 @@ def test_disconnected_exposure(tiny):
 
 
 def test_sparse_cells_and_non_convergence_warn(tiny):
-    with pytest.warns(SparseCellWarning, match="min_stars"), \
+    with pytest.warns(SparseCellWarning, match="min_stars") as sparse, \
             pytest.warns(ConvergenceWarning, match="did not converge"):
         res = self_calibrate(tiny.catalogs, max_iterations=2, linear_iterations=1,
-                             scheduler="sync")
+                             scheduler="sync", min_stars=12)
     assert all(res.refused[c].any() for c in (1, 2))
     assert not res.converged
+    # One warning, with the final counts (those of res.refused).
+    messages = [str(w.message) for w in sparse if w.category is SparseCellWarning]
+    assert len(messages) == 1
+    final = {c: int(res.refused[c].sum()) for c in (1, 2)}
+    assert messages[0].startswith(f"{final} cell(s)"), (messages, final)
+    assert res.diagnostics[0].stage == "chip"
+    assert all(0 < n < 684 for n in final.values())
 
 
 def test_mismatched_filters(tiny):
@@ -328,21 +358,25 @@ def test_filter_offset_from_undithered_pairs(tiny):
 
 
 def test_table_estimators_noiseless():
-    # Noiseless, truth tables with jumps: inverting the cell averaging (deconvolve=True)
-    # converges to the true table; the paper's rule (median -> grid point) is biased by the
-    # table's curvature and edge gradients (measured 1.5e-3 px rms on the simulator's
-    # smooth segments), below the noise of a real data set (~2e-3 px per node here).
+    # Noiseless, truth tables with jumps, starting from ZERO tables: both table updates
+    # (the cell medians improving each node, and the same medians divided by the cell
+    # averaging, deconvolve=True) converge to the true tables: the truth is their common
+    # fixed point (the old rule, median of the total residual -> node, stopped 1.5e-3 px
+    # rms off on these smooth segments and 0.004-0.007 px on the released tables).
     sim = simulate(SimulationConfig.small(n_stars=40000).noiseless())
+    start = {c: s.replace(table_x=np.zeros((18, 38)), table_y=np.zeros((18, 38)))
+             for c, s in sim.truth.items()}
     errors = {}
     for deconvolve in (True, False):
-        res = self_calibrate(sim.catalogs, initial=sim.truth, min_stars=10,
-                             deconvolve=deconvolve, linear_iterations=1)
+        res = self_calibrate(sim.catalogs, initial=start, min_stars=10,
+                             deconvolve=deconvolve, linear_iterations=1, max_iterations=40)
         err = []
         for chip in (1, 2):
             well = ~res.refused[chip]
+            sol = normalise_gauge(res.solutions[chip])
             for name in ("table_x", "table_y"):
-                d = (getattr(res.solutions[chip], name) - getattr(sim.truth[chip], name))[well]
+                d = (getattr(sol, name) - getattr(sim.truth[chip], name))[well]
                 err.append(np.sqrt(np.mean(d**2)))
         errors[deconvolve] = max(err)
     assert errors[True] < 2e-4, errors
-    assert 5e-4 < errors[False] < 2.5e-3, errors
+    assert errors[False] < 2e-4, errors

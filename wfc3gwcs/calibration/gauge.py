@@ -1,101 +1,77 @@
 """The degeneracies of a self-calibrated solution and the gauge that removes them.
 
+The solution has the released routine's form (paper convention, centre of pixel (1, 1) at
+(0.5, 0.5)): the look-up table ``T`` at the raw position, then the polynomial ``P`` at the
+table-corrected position::
+
+    u = x + T(x),    xc = u + P(u),    u~ = (u - 2048)/2048,  v~ = (v - 1025)/1025.
+
 A self-calibration compares each exposure with a master frame through a 4-parameter
 conformal transformation (offset, rotation, scale). Any solution ``f`` and ``C o f``, with
 ``C`` a conformal map of the corrected frame, fit the data equally well, so four numbers per
-chip are not constrained by the data:
+chip are not constrained by the data. Because the polynomial is the *last* step,
+``C o f`` is again of the released form with the **same table**:
+``C(u + P(u)) = u + P'(u)``, ``P' = M P + (M - I)(u - c0)`` for ``C(z) = c0 + M (z - c0)``,
+``M = [[1+p, -q], [q, 1+p]]``, ``c0 = (2048, 1025)``; i.e. ``(2048 p, -1025 q)`` is added to
+``(a_1, a_2)``, ``(2048 q, 1025 p)`` to ``(b_1, b_2)``, and every coefficient is rotated and
+scaled by ``M``. (In the paper-as-printed form ``xc = x + P(x) + T(x)`` the table had to be
+rotated too; now the move is exact and the table is untouched.)
 
-* the two **offsets**: the polynomial has no constant term, the table's mean is free;
-* **scale** and **rotation**: in normalised coordinates a conformal perturbation
-  ``dx = s (x - 2048) - r (y - 1024)``, ``dy = r (x - 2048) + s (y - 1024)`` adds
-  ``(2048 s, -1024 r)`` to ``(a_1, a_2)`` and ``(2048 r, 1024 s)`` to ``(b_1, b_2)``.
-  Fixing ``a_1 = a_2 = 0`` (the paper's choice) fixes ``s`` and ``r``; the remaining linear
-  terms ``b_1`` (skew) and ``b_2`` (y/x aspect) are physical and are constrained only by
-  exposures at different roll angles (a non-conformal linear term shifts each dithered
+* the two **offsets**: the polynomial has no constant term (a constant of the corrected
+  frame is dropped: it is a translation);
+* **scale** and **rotation**: fixed by ``a_1 = a_2 = 0`` (the paper's choice); the remaining
+  linear terms ``b_1`` (skew) and ``b_2`` (y/x aspect) are physical and are constrained only
+  by exposures at different roll angles (a non-conformal linear term shifts each dithered
   exposure as a whole, which its offset absorbs; only a rotation between exposures not a
   multiple of 180 degrees exposes it).
 
-The polynomial and the look-up table also overlap: a table can carry any smooth function,
-including the polynomial's terms. The gauge used by this package ("canonical gauge") is:
+The polynomial and the look-up table also overlap: a table can carry most of any smooth
+function, including the polynomial's terms. The gauge used by this package ("canonical
+gauge") is:
 
-1. each table is orthogonal, over its grid points (unweighted), to the 10 functions
-   ``1, x~, y~, x~^2, x~y~, y~^2, x~^3, x~^2y~, x~y~^2, y~^3``; the projection is moved into
-   the polynomial and the constant dropped (an offset);
+1. each table is orthogonal, over its grid points (unweighted, at the nodes' *raw*
+   positions, where the table lives), to the 10 cubic monomials ``1, x~, y~, ..., y~^3``
+   (:func:`~wfc3gwcs.models.polynomial.poly_basis`; which tables are orthogonal does not
+   depend on the centre and scale of the basis). The projection is removed from the table
+   and the polynomial is **refitted** (least squares over a 32-px grid of the chip) to the
+   unchanged correction as a function of the *new* table-corrected position
+   ``w = x + R(x)``: ``P'(w) ~ f(x) - w``. The table step comes first, so the projection
+   cannot simply be added to the coefficients: ``P`` is evaluated at a position the table
+   moves, and the cross term ``dP/du . Q`` (~1e-2 x the projection, i.e. up to ~1e-3 px
+   for the released tables) has to go into ``P'`` as well -- the refit does that;
 2. ``a_1 = a_2 = 0``, reached *exactly* by composing the whole correction with the conformal
-   map that zeroes them (which also rescales and rotates all other coefficients and the
-   table values by the same tiny amount).
+   map that zeroes them (see above; the table is not touched).
 
-:func:`normalise_gauge` maps any solution to this gauge without changing its fit to any
-self-calibration data set. All positions are in the paper's convention (centre of pixel
-(1, 1) at (0.5, 0.5)).
+:func:`normalise_gauge` maps any solution to this gauge. What it moves, for the bundled
+released solutions (all 20): the tables' cubic projection, rms 0.005-0.015 px per table (up
+to 0.09 px at a node), goes into the polynomial; the map changes only by what a bilinear
+table cannot carry of a cubic -- see ``docs/calibration.md`` for the measured size (well
+under 1e-3 px). A solution already in the gauge is returned unchanged (to ~1e-12 px).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..conventions import CHIP_SHAPE_XY, POLY_CENTRE, POLY_NORM
+from ..conventions import CHIP_SHAPE_XY, POLY_NORM
 from ..models.lithographic import LithographicGrid
+from ..models.polynomial import poly_basis
 from ..solution import Solution
+from .correction import Correction, evaluate_correction
 
 __all__ = [
-    "BASIS_POWERS",
     "compare_corrections",
+    "conformal_gauge",
     "evaluate_correction",
     "fit_affine_grid",
     "fit_similarity_grid",
     "normalise_gauge",
-    "poly_basis",
+    "refit_polynomial",
     "table_projection",
 ]
 
-#: Powers (i, j) of x~^i y~^j: index 0 is the constant, 1..9 the Table A terms w = 1..9.
-BASIS_POWERS: tuple[tuple[int, int], ...] = (
-    (0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3),
-)
-
-
-def poly_basis(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Return the 10 basis functions at raw ``(x, y)`` (paper convention), shape ``(n, 10)``.
-
-    Column 0 is the constant, columns 1..9 the Table A terms w = 1..9 of
-    x~ = (x - 2048)/2048, y~ = (y - 1024)/1024.
-    """
-    (cx, cy), (nx, ny) = POLY_CENTRE, POLY_NORM
-    u = (np.ravel(x) - cx) / nx
-    v = (np.ravel(y) - cy) / ny
-    out = np.empty((u.size, len(BASIS_POWERS)))
-    out[:, 0] = 1.0
-    out[:, 1] = u
-    out[:, 2] = v
-    np.multiply(u, u, out=out[:, 3])
-    np.multiply(u, v, out=out[:, 4])
-    np.multiply(v, v, out=out[:, 5])
-    np.multiply(out[:, 3], u, out=out[:, 6])
-    np.multiply(out[:, 3], v, out=out[:, 7])
-    np.multiply(out[:, 5], u, out=out[:, 8])
-    np.multiply(out[:, 5], v, out=out[:, 9])
-    return out
-
-
-def evaluate_correction(solution: Solution, x: np.ndarray, y: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Return the correction ``(dx, dy)`` = polynomial + table at raw ``(x, y)``.
-
-    Fast, array-only evaluation of :func:`wfc3gwcs.distortion.correction_model` minus the
-    identity; ``x, y`` and the result in the paper's convention, pixels. No bounds checks.
-    """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    basis = poly_basis(x, y)[:, 1:]
-    dx = basis @ np.asarray(solution.a) if x.size else np.zeros(0)
-    dy = basis @ np.asarray(solution.b) if x.size else np.zeros(0)
-    if solution.table_x.any() or solution.table_y.any():
-        grid = LithographicGrid.for_chip(solution.chip)
-        tx, ty = grid.interpolate(solution.table_x, solution.table_y, x.ravel(), y.ravel())
-        dx = dx + tx
-        dy = dy + ty
-    return dx.reshape(x.shape), dy.reshape(x.shape)
+#: Spacing (pixels) of the grid on which :func:`normalise_gauge` refits the polynomial.
+REFIT_STEP: int = 32
 
 
 def table_projection(table: np.ndarray, grid: LithographicGrid
@@ -103,14 +79,58 @@ def table_projection(table: np.ndarray, grid: LithographicGrid
     """Split ``table`` into its least-squares projection on the 10 basis functions.
 
     Returns ``(coefficients, remainder)``: ``coefficients`` (10,) in the order of
-    :data:`BASIS_POWERS`, and the table minus the projection (orthogonal to all 10 functions
-    over the grid points, unweighted).
+    :data:`~wfc3gwcs.models.polynomial.BASIS_POWERS` (nodes at their raw positions), and
+    the table minus the projection (orthogonal to all 10 functions over the grid points,
+    unweighted).
     """
     gy, gx = np.meshgrid(grid.y_nodes, grid.x_nodes, indexing="ij")
     basis = poly_basis(gx, gy)
     coeffs, *_ = np.linalg.lstsq(basis, np.ravel(table), rcond=None)
     remainder = np.ravel(table) - basis @ coeffs
     return coeffs, remainder.reshape(table.shape)
+
+
+def refit_polynomial(solution: Solution, table_x: np.ndarray, table_y: np.ndarray, *,
+                     step: int = REFIT_STEP) -> tuple[np.ndarray, np.ndarray]:
+    """Polynomial coefficients ``(a, b)`` that, with the tables ``table_x, table_y``, best
+    reproduce ``solution``'s correction (least squares over a ``step``-px grid).
+
+    The released form puts the polynomial at the table-corrected position, so a new table
+    needs a new polynomial: ``P'(w) ~ f(x) - w`` with ``w = x + T'(x)`` and ``f`` the
+    current corrected position. The fitted constant (a translation of the corrected frame,
+    not constrained by any data) is dropped. Paper convention throughout.
+    """
+    gy, gx = np.mgrid[0.5:CHIP_SHAPE_XY[1]:step, 0.5:CHIP_SHAPE_XY[0]:step]
+    gx, gy = gx.ravel(), gy.ravel()
+    xc, yc = Correction(solution).corrected(gx, gy)
+    new = Correction(solution.replace(table_x=table_x, table_y=table_y))
+    wx, wy = new.table_corrected(gx, gy)
+    basis = poly_basis(wx, wy)
+    coef, *_ = np.linalg.lstsq(basis, np.stack([xc - wx, yc - wy], axis=1), rcond=None)
+    return coef[1:, 0], coef[1:, 1]
+
+
+def conformal_gauge(solution: Solution, *, keep_skew: tuple[float, float] | None = None
+                    ) -> Solution:
+    """Return ``C o solution`` with ``C`` the conformal map of the corrected frame that
+    zeroes ``a_1, a_2`` (exact in the released form; tables untouched; see the module
+    docstring). ``keep_skew``: as for :func:`normalise_gauge`."""
+    a = np.asarray(solution.a, dtype=float)
+    b = np.asarray(solution.b, dtype=float)
+    # z -> c0 + M (z - c0), M = [[1+p, -q], [q, 1+p]], c0 = the polynomial's centre.
+    nx, ny = POLY_NORM
+    lhs = np.array([[a[0] + nx, -b[0]], [a[1], -(b[1] + ny)]])
+    p, q = np.linalg.solve(lhs, [-a[0], -a[1]])
+    a_new = (1 + p) * a - q * b
+    b_new = q * a + (1 + p) * b
+    a_new[0] += nx * p
+    a_new[1] += -ny * q
+    b_new[0] += nx * q
+    b_new[1] += ny * p
+    a_new[:2] = 0.0
+    if keep_skew is not None:
+        b_new[0], b_new[1] = keep_skew
+    return solution.replace(a=tuple(map(float, a_new)), b=tuple(map(float, b_new)))
 
 
 def normalise_gauge(solution: Solution, *, keep_skew: tuple[float, float] | None = None
@@ -128,31 +148,17 @@ def normalise_gauge(solution: Solution, *, keep_skew: tuple[float, float] | None
     Returns
     -------
     Solution
-        Same filter, chip, linear terms, origin and provenance; the correction differs from
-        the input's by a conformal map (plus the tiny bilinear-interpolation error of the
-        polynomial part moved out of the table).
+        Same filter, chip, linear terms, origin and provenance; tables orthogonal to the
+        cubics, polynomial refitted to the same correction (see the module docstring for
+        what that moves), then :func:`conformal_gauge` (exact; tables untouched).
     """
     grid = LithographicGrid.for_chip(solution.chip)
-    cx_, tx = table_projection(solution.table_x, grid)
-    cy_, ty = table_projection(solution.table_y, grid)
-    a = np.asarray(solution.a, dtype=float) + cx_[1:]
-    b = np.asarray(solution.b, dtype=float) + cy_[1:]
-    # Conformal map z -> c0 + M (z - c0), M = [[1+p, -q], [q, 1+p]], that zeroes a_1, a_2.
-    nx, ny = POLY_NORM
-    lhs = np.array([[a[0] + nx, -b[0]], [a[1], -(b[1] + ny)]])
-    p, q = np.linalg.solve(lhs, [-a[0], -a[1]])
-    a_new = (1 + p) * a - q * b
-    b_new = q * a + (1 + p) * b
-    a_new[0] += nx * p
-    a_new[1] += -ny * q
-    b_new[0] += nx * q
-    b_new[1] += ny * p
-    a_new[:2] = 0.0
-    tx_new = (1 + p) * tx - q * ty
-    ty_new = q * tx + (1 + p) * ty
-    if keep_skew is not None:
-        b_new[0], b_new[1] = keep_skew
-    return solution.replace(a=tuple(a_new), b=tuple(b_new), table_x=tx_new, table_y=ty_new)
+    _, tx = table_projection(solution.table_x, grid)
+    _, ty = table_projection(solution.table_y, grid)
+    a, b = refit_polynomial(solution, tx, ty)
+    moved = solution.replace(a=tuple(map(float, a)), b=tuple(map(float, b)), table_x=tx,
+                             table_y=ty)
+    return conformal_gauge(moved, keep_skew=keep_skew)
 
 
 def fit_similarity_grid(x: np.ndarray, y: np.ndarray, X: np.ndarray, Y: np.ndarray

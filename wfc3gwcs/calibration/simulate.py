@@ -4,7 +4,8 @@ A cluster-like (Plummer) star field is observed in exposures dithered by ~1000 p
 roll angles; each exposure has its own pointing, roll jitter and scale ("breathing"). Both
 chips are simulated, chip[2] placed above chip[1] with the truth's chip[2]-to-chip[1] linear
 terms (which leave the ~35-px gap). True meta-frame positions are mapped to raw pixels with
-the *exact* inverse of the truth distortion (:func:`~wfc3gwcs.distortion.correction_model`'s inverse), then
+the *exact* inverse of the truth distortion in the released form (the inverse of
+:func:`~wfc3gwcs.distortion.correction_model`: polynomial, then table), then
 magnitude-dependent noise and a few per cent of outliers are added.
 
 Everything is deterministic for a given :attr:`SimulationConfig.seed`. The output catalogs are
@@ -24,7 +25,7 @@ import numpy as np
 from astropy.table import Table
 
 from ..conventions import META_Y_OFFSET, PAPER_MINUS_ASTROPY, PHI_CENTRE
-from ..distortion import chip_to_meta_model, correction_model
+from ..distortion import correction_model, meta_to_chip_model
 from ..models.lithographic import LithographicGrid
 from ..solution import Solution, bundled_solution, normalize_filter
 from .gauge import normalise_gauge
@@ -70,7 +71,10 @@ class SimulationConfig:
     outlier_fraction, outlier_sigma : float
         Fraction of measurements displaced by a Gaussian of ``outlier_sigma`` px.
     table_amplitude : float
-        Rms of the per-segment offsets of the synthetic truth table (0: zero table).
+        Rms of the per-segment offsets of the synthetic truth table (0: the bundled
+        solution's own tables, see :func:`truth_solutions`).
+    source : {"released", "paper"}
+        Bundled solution the truth starts from (:func:`truth_solutions`).
     seed : int
         Seed of every random number.
     """
@@ -91,6 +95,7 @@ class SimulationConfig:
     outlier_fraction: float = 0.03
     outlier_sigma: float = 0.3
     table_amplitude: float = 0.02
+    source: str = "released"
     seed: int = 2011
 
     @classmethod
@@ -159,17 +164,28 @@ def synthetic_table(chip: int, amplitude: float = 0.02, seed: int = 0
     return tables[0], tables[1]
 
 
-def truth_solutions(filter: str = "F606W", table_amplitude: float = 0.02, seed: int = 0
-                    ) -> dict[int, Solution]:
-    """Return the truth: bundled polynomial and linear terms plus :func:`synthetic_table`.
+def truth_solutions(filter: str = "F606W", table_amplitude: float = 0.02, seed: int = 0,
+                    *, source: str = "released") -> dict[int, Solution]:
+    """Return the truth: a bundled solution, optionally with :func:`synthetic_table` tables.
 
-    The result is in the canonical gauge (:func:`~wfc3gwcs.calibration.gauge.normalise_gauge`),
-    so a self-calibration can be compared with it directly. With ``table_amplitude=0`` the
-    bundled solution itself is returned (already in the gauge).
+    Parameters
+    ----------
+    filter : str
+        Filter of the bundled polynomial and linear terms.
+    table_amplitude : float
+        If > 0, the tables are replaced by :func:`synthetic_table` and the result put in the
+        canonical gauge (:func:`~wfc3gwcs.calibration.gauge.normalise_gauge`: tables
+        orthogonal to the cubics), so a self-calibration's tables can be compared with it
+        directly after normalising them the same way. If 0, the bundled solution of
+        ``source`` itself, unchanged (released: its real tables; paper: zero tables).
+    seed : int
+        Seed of the synthetic tables.
+    source : {"released", "paper"}
+        Which bundled solution (:func:`~wfc3gwcs.solution.bundled_solution`).
     """
     out = {}
     for chip in (1, 2):
-        sol = bundled_solution(filter, chip)
+        sol = bundled_solution(filter, chip, source=source)
         if table_amplitude > 0:
             tx, ty = synthetic_table(chip, table_amplitude, seed)
             sol = normalise_gauge(sol.replace(
@@ -198,8 +214,7 @@ def _magnitudes(rng: np.random.Generator, n: int, bright: float, faint: float) -
 def _meta_to_chip(solution: Solution, X: np.ndarray, Y: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Invert the linear part: meta (X, Y) -> corrected chip frame (paper convention)."""
-    model = chip_to_meta_model(solution)
-    return model.inverse(X, Y)
+    return meta_to_chip_model(solution)(X, Y)
 
 
 def simulate(config: SimulationConfig | None = None, *,
@@ -223,7 +238,8 @@ def simulate(config: SimulationConfig | None = None, *,
     config = SimulationConfig.small() if config is None else config
     filt = normalize_filter(config.filter)
     if truth is None:
-        truth = truth_solutions(filt, config.table_amplitude, config.seed)
+        truth = truth_solutions(filt, config.table_amplitude, config.seed,
+                                source=config.source)
     rng = np.random.default_rng(config.seed)
     sky = _plummer(rng, config.n_stars, config.plummer_radius, config.field_radius)
     mags = _magnitudes(rng, config.n_stars, *config.mag_range)

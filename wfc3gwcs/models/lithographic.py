@@ -29,7 +29,7 @@ from typing import Literal
 
 import numpy as np
 from astropy.modeling import Model
-from astropy.stats import sigma_clipped_stats
+from astropy.stats import sigma_clip
 
 __all__ = [
     "TABLE_SHAPE",
@@ -294,14 +294,18 @@ class TableFit:
     table : LithographicTable
         The fitted model (refused cells hold 0).
     counts : numpy.ndarray
-        Stars used per cell after clipping, shape ``grid.shape``.
+        Stars used per cell after clipping (kept by the clipping of both ``dx`` and
+        ``dy``), shape ``grid.shape``; in a refused cell, the stars it holds.
     refused : numpy.ndarray
-        Boolean mask of cells with fewer than ``min_stars`` stars.
+        Boolean mask of cells with fewer than ``min_stars`` stars (before clipping).
+    n_stars : numpy.ndarray or None
+        Stars per cell before clipping.
     """
 
     table: LithographicTable
     counts: np.ndarray
     refused: np.ndarray
+    n_stars: np.ndarray | None = None
 
 
 def fit_table(x, y, dx, dy, *, chip: int = 1, grid: LithographicGrid | None = None,
@@ -338,23 +342,23 @@ def fit_table(x, y, dx, dy, *, chip: int = 1, grid: LithographicGrid | None = No
     order = np.argsort(flat, kind="stable")
     bounds = np.searchsorted(flat[order], np.arange(ny * nx + 1))
     tx, ty = np.zeros(ny * nx), np.zeros(ny * nx)
-    counts = np.zeros(ny * nx, dtype=int)
-    for k in range(ny * nx):
+    n_stars = np.diff(bounds)
+    counts = n_stars.copy()
+    for k in np.nonzero(n_stars >= min_stars)[0]:
         sel = order[bounds[k]:bounds[k + 1]]
-        if sel.size < min_stars:
-            counts[k] = sel.size
-            continue
-        _, tx[k], _ = sigma_clipped_stats(dx[sel], sigma=sigma)
-        _, ty[k], _ = sigma_clipped_stats(dy[sel], sigma=sigma)
-        counts[k] = sel.size
-    refused = (counts < min_stars).reshape(ny, nx)
+        kx = sigma_clip(dx[sel], sigma=sigma, maxiters=5, cenfunc="median", stdfunc="std")
+        ky = sigma_clip(dy[sel], sigma=sigma, maxiters=5, cenfunc="median", stdfunc="std")
+        tx[k] = float(np.ma.median(kx))
+        ty[k] = float(np.ma.median(ky))
+        counts[k] = int(np.sum(~(np.ma.getmaskarray(kx) | np.ma.getmaskarray(ky))))
+    refused = (n_stars < min_stars).reshape(ny, nx)
     if refused.any() and not allow_refused:
         rows, cols = np.nonzero(refused)
         raise ValueError(
             f"{int(refused.sum())} cell(s) hold fewer than min_stars={min_stars} stars,"
             f" first (row, column) = ({rows[0]}, {cols[0]}) with"
-            f" {counts.reshape(ny, nx)[rows[0], cols[0]]}; pass allow_refused=True to keep"
+            f" {n_stars.reshape(ny, nx)[rows[0], cols[0]]}; pass allow_refused=True to keep"
             " them at 0"
         )
     table = LithographicTable(tx.reshape(ny, nx), ty.reshape(ny, nx), grid=grid)
-    return TableFit(table, counts.reshape(ny, nx), refused)
+    return TableFit(table, counts.reshape(ny, nx), refused, n_stars.reshape(ny, nx))
