@@ -7,13 +7,12 @@ import pytest
 from astropy.io import fits
 
 import wfc3gwcs
-from wfc3gwcs.calibration import compare_corrections, truth_solutions
+from wfc3gwcs.calibration import truth_solutions
 from wfc3gwcs.calibration.image_format import (
     export_gc_images,
     gc_image_name,
     import_gc_images,
 )
-from wfc3gwcs.examples import example_solution_with_tables
 
 FULL_CHIP_FLOAT64 = 4096 * 2051 * 8
 
@@ -94,23 +93,26 @@ def test_memory_stays_bounded(exported, imported):
         assert imported[chip, "peak"] < 2 * FULL_CHIP_FLOAT64
 
 
-def test_arrays_and_solution_not_in_canonical_gauge(tmp_path):
-    # Random tables (with polynomial content), read back as plain arrays (no header: the
-    # linear terms default to the bundled Table 3 values, which this solution has). The
-    # import returns the same map, with the tables' polynomial part moved into the
-    # polynomial.
-    sol = example_solution_with_tables("F606W", 1, seed=3)
+@pytest.mark.parametrize(("filter", "chip"), [("F606W", 1), ("F225W", 2), ("F850LP", 2)])
+def test_released_solutions_round_trip(tmp_path, filter, chip):
+    # The bundled released solutions (real tables, not in the canonical gauge), read back
+    # as plain arrays (no header: the linear terms default to the bundled ones): the
+    # import recovers the same released-form map, meta frame, to <= 1e-4 px everywhere.
+    sol = wfc3gwcs.bundled_solution(filter, chip)
+    assert sol.table_origin == "released" and sol.table_x.any()
     px, py = export_gc_images(sol, tmp_path)
-    res = import_gc_images(fits.getdata(px), fits.getdata(py), 1, "F606W")
-    diff = compare_corrections([sol], [res.solution], step=8, meta=True)
-    # Not exact: the tables' cubic part, once moved into the polynomial, is no longer sampled
-    # bilinearly between grid points; that costs up to ~2e-4 px locally (measured 1.9e-4).
-    assert max(diff["rms_x"], diff["rms_y"]) < 2e-5, diff
-    assert max(diff["max_x"], diff["max_y"]) < 5e-4, diff
+    res = import_gc_images(fits.getdata(px), fits.getdata(py), chip, filter)
+    model = wfc3gwcs.distortion_model(filter, chip, solution=sol)
+    back = wfc3gwcs.distortion_model(filter, chip, solution=res.solution)
+    gy, gx = np.mgrid[0:2051:7, 0:4096:7].astype(float)
+    edges = np.array([0.0, 4095.0, 22.999, 23.001, 1372.999, 1373.001])
+    gx = np.concatenate([gx.ravel(), np.repeat(edges, 50)])
+    gy = np.concatenate([gy.ravel(), np.tile(np.linspace(0, 2050, 50), edges.size)])
+    d = np.subtract(model(gx, gy), back(gx, gy))
+    assert np.abs(d).max() <= 1e-4, np.abs(d).max()
+    # The tables come back up to their patterns 1 and y~ (carried by the polynomial too).
+    assert np.abs(res.solution.table_x - sol.table_x).max() < 0.02
     assert res.rms_x < 2e-4 and res.rms_y < 2e-4
-    assert res.solution.linear == sol.linear or all(
-        getattr(res.solution.linear, n) == pytest.approx(getattr(sol.linear, n), abs=1e-5)
-        for n in ("dx", "dy", "A", "B", "C", "D", "scale"))
 
 
 def test_bad_inputs(exported):

@@ -95,7 +95,15 @@ class Correction:
         return x + dxt, y + dyt
 
     def polynomial_jacobian(self, u, v) -> tuple[np.ndarray, ...]:
-        """``I + dP/du`` at table-corrected ``(u, v)``: ``(j11, j12, j21, j22)``."""
+        """``I + dP/du`` at table-corrected ``(u, v)``: ``(j11, j12, j21, j22)``.
+
+        A table-corrected position may lie up to the table's reach (~0.2 px) off the chip;
+        it is taken at the chip's edge there (the kernel evaluates on the chip only; the
+        polynomial's gradient changes by ~1e-7 over 0.2 px).
+        """
+        (x0, x1), (y0, y1) = self.grid.domain
+        u = np.clip(np.asarray(u, dtype=float), x0, x1)
+        v = np.clip(np.asarray(v, dtype=float), y0, y1)
         tx, ty = self._tables
         jac, _ = chain_jacobian(self.params, self.grid, tx, ty, False, u, v)
         return jac

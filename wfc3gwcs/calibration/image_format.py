@@ -13,15 +13,23 @@ small normal matrix are in memory (the images are read through a memory map).
 
 What the images determine. A pair of images fixes the map raw -> meta of one chip, not its
 split into pieces: the linear terms that put the chip into the meta frame (``SCALE, DX, DY``
-and, for chip[2], ``dx, dy, A, B, C, D``) trade off against the polynomial's linear terms,
-and the table against the polynomial. The import therefore takes the linear terms as given
-(``linear``: by default those the export wrote in the header, else the bundled Table 3
-values), fits the table orthogonal to the 10 polynomial functions (the canonical gauge of
-:mod:`~wfc3gwcs.calibration.gauge`), fits all 9 polynomial coefficients per coordinate
-(``a_1, a_2`` come out 0 when the linear terms match the images'), and absorbs a constant
-offset into ``DX, DY`` (chip[1]) or ``dx, dy`` (chip[2]). A solution in the canonical gauge
-is recovered term by term; any other is recovered as the same map with its table's polynomial
-part moved into the polynomial.
+and, for chip[2], ``dx, dy, A, B, C, D``) trade off against the polynomial's linear terms.
+The import therefore takes the linear terms as given (``linear``: by default those the
+export wrote in the header, else the bundled ones), maps the images back into the chip's
+corrected frame with them, and fits the released form ``xc = u + P(u)``, ``u = x + T(x)``
+(table at the raw position, polynomial at the table-corrected position) by linear least
+squares, iterated: the polynomial's basis is evaluated at ``u`` of the previous table (the
+first pass at ``u = x``), which converges by a factor ~1e-2 (the polynomial's gradient) a
+pass. In this form only a constant table is exactly interchangeable with the polynomial
+(``T - c`` with ``P'(w) = P(w + c) + c``, a translation apart), and, to ~1e-7 px, a table
+linear in y (the only other pattern both a zoned bilinear table with x-constant edge strips
+and a cubic can carry): the fit holds the table orthogonal to 1 and y~ over its nodes and
+absorbs the translation into ``DX, DY`` (chip[1]) or ``dx, dy`` (chip[2]). Everything else a
+table can share with a cubic is told apart by the images (a bilinear table is not a cubic),
+so the map of any solution is recovered, and a solution whose tables are orthogonal to 1
+and y~ (e.g. one in the canonical gauge of :mod:`~wfc3gwcs.calibration.gauge`) term by
+term. The cache of the first pass (the table-table normal block, the targets and weights
+of every block) is ~4 MB plus ~100 bytes per pixel... see :func:`import_gc_images`.
 
 Float32 precision: values of 2000-4400 px are stored with a spacing of 2.4e-4 to 4.9e-4 px,
 so a single pixel is only good to ~1e-4 px rms; each table value is fitted from the ~13 000
@@ -38,12 +46,12 @@ from typing import Any
 import numpy as np
 from astropy.io import fits
 
-from ..conventions import CHIP_SHAPE_XY, POLY_CENTRE
-from ..distortion import chip_to_meta_model
-from ..models.linear import PHI_NORM
+from ..conventions import CHIP_SHAPE_XY
+from ..distortion import chip_to_meta_model, meta_to_chip_model
 from ..models.lithographic import LithographicGrid
+from ..models.polynomial import poly_basis
 from ..solution import LinearTerms, Solution, bundled_solution, normalize_chip, normalize_filter
-from .gauge import evaluate_correction, poly_basis
+from .correction import Correction, affine_from_linear_terms
 
 __all__ = ["ImportedSolution", "export_gc_images", "gc_image_name", "import_gc_images"]
 
@@ -125,14 +133,14 @@ def export_gc_images(solution: Solution | list[Solution], directory: str | os.Pa
                     raise FileExistsError(f"{p} exists; pass overwrite=True to replace it")
                 p.unlink()
         meta = chip_to_meta_model(sol)
+        correction = Correction(sol)
         streams = [fits.StreamingHDU(p, _header(sol, c)) for p, c in zip(paths, "xy",
                                                                             strict=True)]
         try:
             for j0 in range(0, ny, block_rows):
                 rows = np.arange(j0, min(j0 + block_rows, ny)) + 0.5
                 gx, gy = np.meshgrid(xs, rows)
-                dx, dy = evaluate_correction(sol, gx, gy)
-                X, Y = meta(gx + dx, gy + dy)
+                X, Y = meta(*correction.corrected(gx, gy))
                 streams[0].write(np.asarray(X, dtype=">f4"))
                 streams[1].write(np.asarray(Y, dtype=">f4"))
         finally:
@@ -194,27 +202,45 @@ def _open_image(image: Any, coordinate: str, chip: int, filter: str):
 
 
 def _table_weights(grid: LithographicGrid, x: np.ndarray, y: np.ndarray):
-    """Node indices (n, 4) and bilinear weights (n, 4) of each point (zone of the point)."""
-    i0, i1, tx, _ = grid._interval("x", x, grid.zone("x", x))
-    j0, j1, ty, _ = grid._interval("y", y, grid.zone("y", y))
-    nx = grid.shape[1]
+    """Node indices (n, 4) and bilinear weights (n, 4) of each point (zone of the point).
+
+    Read off the table kernel itself: interpolating the tables ``i`` (column index) and
+    ``j`` (row index) gives ``i0 + t`` and ``j0 + s`` exactly, since the two nodes of an
+    interval are consecutive columns (rows) of one zone. ``i0 = ceil(.) - 1``, weight
+    ``t`` in (0, 1]: a point on a node is given weight 1 there (and 0 on the node before,
+    clipped into the table).
+    """
+    ny, nx = grid.shape
+    cols, rows = np.meshgrid(np.arange(nx, dtype=float), np.arange(ny, dtype=float))
+    fi, fj = grid.interpolate(cols, rows, x, y)
+    i0 = np.ceil(fi).astype(int) - 1
+    j0 = np.ceil(fj).astype(int) - 1
+    tx, ty = fi - i0, fj - j0
+    i1, j1 = i0 + 1, j0 + 1
+    i0, j0 = np.maximum(i0, 0), np.maximum(j0, 0)
     idx = np.stack([j0 * nx + i0, j0 * nx + i1, j1 * nx + i0, j1 * nx + i1], axis=1)
     wts = np.stack([(1 - ty) * (1 - tx), (1 - ty) * tx, ty * (1 - tx), ty * tx], axis=1)
     return idx, wts
 
 
-def _accumulate(normal, rhs, basis, idx, wts, target):
-    """Add one block's normal equations (dense polynomial part, bilinear table part)."""
+def _accumulate(normal, rhs, basis, idx, wts, target, *, table_block: bool):
+    """Add one block's normal equations (dense polynomial part, bilinear table part).
+
+    The table-table block and the table's right-hand side do not depend on the polynomial's
+    basis; they are added only if ``table_block``.
+    """
     n_poly = basis.shape[1]
     n_nodes = normal.shape[0] - n_poly
     normal[:n_poly, :n_poly] += basis.T @ basis
     rhs[:n_poly] += basis.T @ target
     cross = np.zeros((n_poly, n_nodes))
-    tt = np.zeros(n_nodes * n_nodes)
+    tt = np.zeros(n_nodes * n_nodes) if table_block else None
     for a in range(4):
         ia, wa = idx[:, a], wts[:, a]
         for k in range(n_poly):
             cross[k] += np.bincount(ia, basis[:, k] * wa, minlength=n_nodes)
+        if not table_block:
+            continue
         for c in range(2):
             rhs[n_poly:, c] += np.bincount(ia, wa * target[:, c], minlength=n_nodes)
         for b in range(4):
@@ -222,24 +248,75 @@ def _accumulate(normal, rhs, basis, idx, wts, target):
                               minlength=n_nodes * n_nodes)
     normal[:n_poly, n_poly:] += cross
     normal[n_poly:, :n_poly] += cross.T
-    normal[n_poly:, n_poly:] += tt.reshape(n_nodes, n_nodes)
+    if table_block:
+        normal[n_poly:, n_poly:] += tt.reshape(n_nodes, n_nodes)
 
 
-def _block(grid, xdata, ydata, j0, j1, xs):
-    gx, gy = np.meshgrid(xs, np.arange(j0, j1) + 0.5)
-    basis = poly_basis(gx, gy)
-    idx, wts = _table_weights(grid, gx.ravel(), gy.ravel())
-    target = np.stack([np.asarray(xdata[j0:j1], dtype=float).ravel() - gx.ravel(),
-                       np.asarray(ydata[j0:j1], dtype=float).ravel() - gy.ravel()], axis=1)
-    if not np.all(np.isfinite(target)):
-        raise ValueError(f"images hold non-finite values in rows {j0}..{j1 - 1}")
-    return basis, idx, wts, target
+class _Blocks:
+    """Row blocks of a pair of images: raw pixel centres and the corrected positions the
+    images imply (meta -> chip frame through the held linear terms), paper convention."""
+
+    def __init__(self, xdata, ydata, to_chip, grid, block_rows: int):
+        self.xdata, self.ydata, self.to_chip = xdata, ydata, to_chip
+        self.grid = grid
+        self.block_rows = block_rows
+        nx, self.ny = CHIP_SHAPE_XY
+        self.xs = np.arange(nx) + 0.5
+
+    def __iter__(self):
+        for j0 in range(0, self.ny, self.block_rows):
+            j1 = min(j0 + self.block_rows, self.ny)
+            gx, gy = np.meshgrid(self.xs, np.arange(j0, j1) + 0.5)
+            gx, gy = gx.ravel(), gy.ravel()
+            X = np.asarray(self.xdata[j0:j1], dtype=float).ravel()
+            Y = np.asarray(self.ydata[j0:j1], dtype=float).ravel()
+            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
+                raise ValueError(f"images hold non-finite values in rows {j0}..{j1 - 1}")
+            yield gx, gy, X, Y
+
+
+#: Table patterns a cubic carries exactly too (see the module docstring): 1 and y~.
+_GAUGE_TERMS = (0, 2)
+
+
+def _fit_pass(blocks: _Blocks, table: Correction | None, cache: dict):
+    """One linear least-squares pass: ``H - x = T(x) + P(u)`` with the basis at ``u`` of
+    ``table`` (``u = x`` if None); the table held orthogonal to 1 and y~ over its nodes.
+    Returns (poly (10, 2), nodes (n_nodes, 2)); ``cache`` keeps the table-table block
+    (3.7 MB) from the first pass."""
+    grid = blocks.grid
+    n_nodes = grid.shape[0] * grid.shape[1]
+    n_poly = 10
+    n_cols = n_poly + n_nodes
+    normal = np.zeros((n_cols, n_cols))
+    rhs = np.zeros((n_cols, 2))
+    first = "table" not in cache
+    for gx, gy, X, Y in blocks:
+        hx, hy = blocks.to_chip(X, Y)
+        idx, wts = _table_weights(grid, gx, gy)
+        target = np.stack([hx - gx, hy - gy], axis=1)
+        u, v = (gx, gy) if table is None else table.table_corrected(gx, gy)
+        _accumulate(normal, rhs, poly_basis(u, v), idx, wts, target, table_block=first)
+    if first:
+        cache["table"] = (normal[n_poly:, n_poly:].copy(), rhs[n_poly:].copy())
+    else:
+        normal[n_poly:, n_poly:], rhs[n_poly:] = cache["table"]
+    gyn, gxn = np.meshgrid(grid.y_nodes, grid.x_nodes, indexing="ij")
+    constraint = np.zeros((len(_GAUGE_TERMS), n_cols))
+    constraint[:, n_poly:] = poly_basis(gxn, gyn)[:, _GAUGE_TERMS].T
+    m = len(_GAUGE_TERMS)
+    kkt = np.block([[normal, constraint.T], [constraint, np.zeros((m, m))]])
+    scale = np.sqrt(np.diag(normal)).max()
+    kkt[:n_cols, n_cols:] *= scale
+    kkt[n_cols:, :n_cols] *= scale
+    sol = np.linalg.solve(kkt, np.vstack([rhs, np.zeros((m, 2))]))[:n_cols]
+    return sol[:n_poly], sol[n_poly:]
 
 
 def import_gc_images(x_image: Any, y_image: Any, chip: int, filter: str, *,
-                     linear: LinearTerms | None = None, block_rows: int = 32
-                     ) -> ImportedSolution:
-    """Fit a solution to a pair of image-format files (Sect. 6) by linear least squares.
+                     linear: LinearTerms | None = None, block_rows: int = 32,
+                     passes: int = 3) -> ImportedSolution:
+    """Fit a released-form solution to a pair of image-format files (Sect. 6).
 
     Parameters
     ----------
@@ -253,15 +330,18 @@ def import_gc_images(x_image: Any, y_image: Any, chip: int, filter: str, *,
         Filter name.
     linear : LinearTerms, optional
         Linear terms to hold (see the module docstring); default those in the x image's
-        header (written by :func:`export_gc_images`), else the bundled Table 3 values. The
-        fitted constant offset replaces ``DX, DY`` (chip 1) or ``dx, dy`` (chip 2).
+        header (written by :func:`export_gc_images`), else the bundled ones. The fitted
+        translation replaces ``DX, DY`` (chip 1) or ``dx, dy`` (chip 2).
     block_rows : int
         Rows processed at a time.
+    passes : int
+        Least-squares passes (the polynomial's basis at the previous pass's table-corrected
+        positions; each pass gains a factor ~100).
 
     Returns
     -------
     ImportedSolution
-        The solution and the residual rms and max over all pixels.
+        The solution and the residual rms and max over all pixels (meta-frame pixels).
     """
     chip = normalize_chip(chip)
     filter = normalize_filter(filter)
@@ -273,80 +353,44 @@ def import_gc_images(x_image: Any, y_image: Any, chip: int, filter: str, *,
         else:
             linear = bundled_solution(filter, chip).linear
     grid = LithographicGrid.for_chip(chip)
-    n_nodes = grid.shape[0] * grid.shape[1]
-    n_poly = 10
-    n_cols = n_poly + n_nodes
-    normal = np.zeros((n_cols, n_cols))
-    rhs = np.zeros((n_cols, 2))
-    nx, ny = CHIP_SHAPE_XY
-    xs = np.arange(nx) + 0.5
-    for j0 in range(0, ny, block_rows):
-        basis, idx, wts, target = _block(grid, xdata, ydata, j0, min(j0 + block_rows, ny), xs)
-        _accumulate(normal, rhs, basis, idx, wts, target)
-    # Table orthogonal to the 10 polynomial functions over the grid points.
-    gyn, gxn = np.meshgrid(grid.y_nodes, grid.x_nodes, indexing="ij")
-    constraint = np.zeros((n_poly, n_cols))
-    constraint[:, n_poly:] = poly_basis(gxn, gyn).T
-    kkt = np.block([[normal, constraint.T], [constraint, np.zeros((n_poly, n_poly))]])
-    scale = np.sqrt(np.diag(normal)).max()
-    kkt[:n_cols, n_cols:] *= scale
-    kkt[n_cols:, :n_cols] *= scale
-    sol = np.linalg.solve(kkt, np.vstack([rhs, np.zeros((n_poly, 2))]))[:n_cols]
-    # Residuals, second pass.
+    base = bundled_solution(filter, chip).replace(linear=linear, a=(0.0,) * 9, b=(0.0,) * 9,
+                                                  table_origin="imported", provenance={})
+    blocks = _Blocks(xdata, ydata, meta_to_chip_model(base), grid, block_rows)
+    table, cache = None, {}
+    for _ in range(max(1, int(passes))):
+        poly, nodes = _fit_pass(blocks, table, cache)
+        table = Correction(base.replace(table_x=nodes[:, 0].reshape(grid.shape),
+                                        table_y=nodes[:, 1].reshape(grid.shape)))
+    offset = poly[0]  # a translation of the corrected frame: into the linear terms
+    if chip == 1:
+        linear = LinearTerms(linear.dx, linear.dy, linear.A, linear.B, linear.C, linear.D,
+                             linear.scale, float(linear.DX + offset[0]),
+                             float(linear.DY + offset[1]))
+    else:
+        shift = affine_from_linear_terms(linear)[:, :2] @ offset
+        linear = LinearTerms(float(linear.dx + shift[0]), float(linear.dy + shift[1]),
+                             linear.A, linear.B, linear.C, linear.D, linear.scale,
+                             linear.DX, linear.DY)
+    solution = table.solution.replace(a=tuple(map(float, poly[1:, 0])),
+                                      b=tuple(map(float, poly[1:, 1])), linear=linear)
+    # Residuals (image minus the fitted solution), meta-frame pixels.
+    meta = chip_to_meta_model(solution)
+    correction = Correction(solution)
     sum2 = np.zeros(2)
     peak = np.zeros(2)
-    for j0 in range(0, ny, block_rows):
-        basis, idx, wts, target = _block(grid, xdata, ydata, j0, min(j0 + block_rows, ny), xs)
-        model = basis @ sol[:n_poly] + np.einsum("na,nac->nc", wts, sol[n_poly:][idx])
-        res = target - model
+    for gx, gy, X, Y in blocks:
+        MX, MY = meta(*correction.corrected(gx, gy))
+        res = np.stack([X - MX, Y - MY], axis=1)
         sum2 += np.sum(res * res, axis=0)
         peak = np.maximum(peak, np.abs(res).max(axis=0))
-    n_pix = nx * ny
-    # F(x) - x = beta . phi + U, with F = G(x + P + T), G affine from the linear terms.
-    base = bundled_solution(filter, chip).replace(linear=linear, a=(0.0,) * 9, b=(0.0,) * 9)
-    meta = chip_to_meta_model(base)
-    g_lin = np.array(meta.matrix.value) if hasattr(meta, "matrix") else None
-    if g_lin is None:  # compound chip2_to_chip1 | to_meta
-        m1, m2 = meta[0], meta[1]
-        g_lin = np.array(m2.matrix.value) @ np.array(m1.matrix.value)
-        g_t = np.array(m2.matrix.value) @ np.array(m1.translation.value) + np.array(
-            m2.translation.value)
-    else:
-        g_t = np.array(meta.translation.value)
-    g_inv = np.linalg.inv(g_lin)
-    beta = sol[:n_poly].T  # (2, 10)
-    table = sol[n_poly:].T  # (2, n_nodes)
-    # H(x) = G^-1(F(x)) = G^-1 (x + beta.phi + U - g_t); H - x = poly + table.
-    (cx, cy), norm = POLY_CENTRE, (2048.0, 1024.0)
-    ident = np.zeros((2, n_poly))  # x = cx + 2048 x~, y = cy + 1024 y~ in the basis
-    ident[0, 0], ident[0, 1] = cx, norm[0]
-    ident[1, 0], ident[1, 2] = cy, norm[1]
-    h = g_inv @ (ident + beta)
-    h[:, 0] -= g_inv @ g_t
-    h -= ident
-    tab = g_inv @ table
-    a, b = h[0, 1:], h[1, 1:]
-    offset = h[:, 0]  # constant correction: absorbed by the linear terms
-    if chip == 1:
-        s = linear.scale
-        linear = LinearTerms(linear.dx, linear.dy, linear.A, linear.B, linear.C, linear.D,
-                             linear.scale, float(linear.DX + s * offset[0]),
-                             float(linear.DY + s * offset[1]))
-    else:
-        nx_, ny_ = PHI_NORM
-        lam = np.array([[1 + linear.A / nx_, linear.B / ny_],
-                        [linear.C / nx_, 1 + linear.D / ny_]])
-        shift = lam @ offset
-        linear = LinearTerms(float(linear.dx + shift[0]), float(linear.dy + shift[1]),
-                             linear.A, linear.B,
-                             linear.C, linear.D, linear.scale, linear.DX, linear.DY)
+    n_pix = CHIP_SHAPE_XY[0] * CHIP_SHAPE_XY[1]
+    rms = np.sqrt(sum2 / n_pix)
     provenance = {"source": "image format (Bellini et al. 2011, Sect. 6)",
-                  "rms": f"{np.sqrt(sum2[0] / n_pix):.2e}, {np.sqrt(sum2[1] / n_pix):.2e} px"}
+                  "form": "released (table at the raw position, polynomial at the "
+                          "table-corrected position)",
+                  "rms": f"{rms[0]:.2e}, {rms[1]:.2e} px"}
     if xhdr is not None:
         provenance["header_origin"] = str(xhdr.get("ORIGIN", ""))
-    solution = Solution(filter, chip, tuple(a), tuple(b), linear,
-                        table_x=tab[0].reshape(grid.shape), table_y=tab[1].reshape(grid.shape),
-                        table_origin="imported", provenance=provenance)
-    return ImportedSolution(solution, float(np.sqrt(sum2[0] / n_pix)),
-                            float(np.sqrt(sum2[1] / n_pix)), float(peak[0]), float(peak[1]),
-                            n_pix)
+    solution = solution.replace(provenance=provenance)
+    return ImportedSolution(solution, float(rms[0]), float(rms[1]), float(peak[0]),
+                            float(peak[1]), n_pix)
