@@ -188,6 +188,8 @@ def test_files_of_the_paper_as_printed_form_are_refused_clearly(name, tmp_path):
         tree = raw_tree(example_table(1), tmp_path, "model")
     node = find_tagged(tree, TAG + name + "-")
     node._tag = node._tag.replace("-1.1.0", "-1.0.0")
+    if name == "solution":  # the 1.0.0 provenance had no 'form'
+        del node["provenance"]["form"]
     if name == "lithographic_table":  # the 1.0.0 grid had no line-zone keys
         for key in ("x_line_zone", "y_line_zone"):
             del node["grid"][key]

@@ -167,7 +167,10 @@ def test_fit_table_recovers_cell_values(rng):
     dx[outliers] += 5.0
     fit = fit_table(x, y, dx, dy, chip=2, min_stars=30)
     assert not fit.refused.any()
-    assert fit.counts.sum() == n
+    assert fit.n_stars.sum() == n  # before clipping
+    # after clipping (issue 11): the 3 % outliers (5 px off) are gone from the counts
+    assert np.all(fit.counts <= fit.n_stars)
+    assert n - fit.counts.sum() >= 0.9 * outliers.sum()
     err = fit.table.table_x - truth.table_x
     # about 290 stars per cell: median error ~ 1.25 * 0.01 / sqrt(290) = 0.0007 px
     assert np.sqrt(np.mean(err**2)) < 0.0015

@@ -122,7 +122,7 @@ def test_inline_integer_table_is_refused(tmp_path):
 def test_inverse_whose_table_differs_from_its_forward_is_refused(tmp_path):
     model = example_model("F606W", 2, tables=True)
     tree = raw_tree(model, tmp_path, "model")
-    inverse = find_tagged(tree, TAG + "correction_inverse-")
+    inverse = find_tagged(tree, TAG + "table_inverse-")
     forward_table = inverse["table"]
     assert forward_table is table_node(tree)  # a YAML alias of the forward's table
     changed = copy.deepcopy(forward_table)
@@ -136,11 +136,25 @@ def test_inverse_with_an_identical_table_copy_loads(tmp_path):
     """Control: an equal (not aliased) copy is consistent and loads."""
     model = example_model("F606W", 2, tables=True)
     tree = raw_tree(model, tmp_path, "model")
-    inverse = find_tagged(tree, TAG + "correction_inverse-")
+    inverse = find_tagged(tree, TAG + "table_inverse-")
     inverse["table"] = copy.deepcopy(inverse["table"])
     loaded = wfc3gwcs.load(write_raw(tmp_path / "ok.asdf", tree))
     x, y = np.meshgrid(np.linspace(0, 4095, 7), np.linspace(0, 2050, 5))
     assert np.array_equal(loaded(x, y), model(x, y))
+
+
+def test_inverse_whose_polynomial_differs_from_its_forward_is_refused(tmp_path):
+    model = example_model("F606W", 2, tables=True)
+    tree = raw_tree(model, tmp_path, "model")
+    inverse = find_tagged(tree, TAG + "polynomial_inverse-")
+    changed = copy.deepcopy(inverse["polynomial"])
+    inverse["polynomial"] = changed
+    ok = wfc3gwcs.load(write_raw(tmp_path / "ok.asdf", tree))  # an equal copy is fine
+    x, y = np.meshgrid(np.linspace(0, 4095, 7), np.linspace(0, 2050, 5))
+    assert np.array_equal(ok(x, y), model(x, y))
+    changed["forward"][1]["forward"][0]["coefficients"]["data"][2][0] += 0.01
+    message = load_error(write_raw(tmp_path / "b.asdf", tree))
+    assert "inverse's polynomial is not the forward step's" in message
 
 
 def _extra_in_table(tree):
@@ -148,7 +162,7 @@ def _extra_in_table(tree):
 
 
 def _extra_in_inverse(tree):
-    find_tagged(tree, TAG + "correction_inverse-")["colour"] = "red"
+    find_tagged(tree, TAG + "table_inverse-")["colour"] = "red"
 
 
 def _extra_in_solution(tree):

@@ -189,7 +189,8 @@ def test_attach_refuses_broken_headers_with_exit_code_2(tmp_path, change, words)
     path = _write(tmp_path, change)
     run = _attach(path)
     assert run.returncode == 2, run.stdout + run.stderr
-    assert "wfc3gwcs attach: error:" in run.stderr and words in run.stderr
+    # one line per failed file: "wfc3gwcs attach: <file>: error: <why>"
+    assert f"wfc3gwcs attach: {path}: error:" in run.stderr and words in run.stderr
     assert not (tmp_path / "broken_flt_gwcs.asdf").exists()
 
 
