@@ -60,6 +60,7 @@ from ..solution import Solution
 from .correction import Correction, evaluate_correction
 
 __all__ = [
+    "remove_table_mean",
     "compare_corrections",
     "conformal_gauge",
     "evaluate_correction",
@@ -131,6 +132,34 @@ def conformal_gauge(solution: Solution, *, keep_skew: tuple[float, float] | None
     if keep_skew is not None:
         b_new[0], b_new[1] = keep_skew
     return solution.replace(a=tuple(map(float, a_new)), b=tuple(map(float, b_new)))
+
+
+def remove_table_mean(solution: Solution) -> Solution:
+    """Return the solution whose tables have zero mean over their nodes, exactly equivalent
+    up to a translation of the corrected frame (which every exposure's offset absorbs).
+
+    With ``c`` the tables' node means: ``T' = T - c`` and ``P'(w) = P(w + c) - P(c)`` (a
+    shifted cubic is a cubic with the same normalisation), so that the corrected position
+    becomes ``x_c - c + P(c)`` at every raw position. Paper convention, pixels.
+    """
+    cx, cy = float(np.mean(solution.table_x)), float(np.mean(solution.table_y))
+    if cx == 0.0 and cy == 0.0:
+        return solution
+    # P' sampled on a grid and refitted: exact (to rounding), P' is a cubic without constant.
+    gx, gy = np.meshgrid(np.linspace(0.0, CHIP_SHAPE_XY[0], 7),
+                         np.linspace(0.0, CHIP_SHAPE_XY[1], 7))
+    gx, gy = gx.ravel(), gy.ravel()
+    shifted = poly_basis(gx + cx, gy + cy)[:, 1:]
+    at_c = poly_basis(np.array([2048.0 + cx]), np.array([1025.0 + cy]))[:, 1:]
+    design = poly_basis(gx, gy)[:, 1:]
+    out = []
+    for coeffs in (solution.a, solution.b):
+        c = np.asarray(coeffs, dtype=float)
+        target = shifted @ c - (at_c @ c)[0]
+        fit, *_ = np.linalg.lstsq(design, target, rcond=None)
+        out.append(tuple(map(float, fit)))
+    return solution.replace(a=out[0], b=out[1], table_x=solution.table_x - cx,
+                            table_y=solution.table_y - cy)
 
 
 def normalise_gauge(solution: Solution, *, keep_skew: tuple[float, float] | None = None

@@ -43,7 +43,7 @@ from ...models.lithographic import LithographicGrid, fit_table
 from ...models.polynomial import poly_basis
 from ...solution import Solution
 from ..correction import Correction, evaluate_correction
-from ..gauge import conformal_gauge
+from ..gauge import conformal_gauge, remove_table_mean, table_projection
 from .accelerate import Anderson
 from .clipping import clip_residuals
 from .master import MasterFrame
@@ -132,9 +132,11 @@ class ChipStage:
         self.refused = {c: np.zeros(self.grids[c].shape, dtype=bool) for c in self.chips}
 
     def gauge(self, solution: Solution) -> Solution:
-        """The exact conformal gauge (holding ``b_1, b_2`` if the skew is fixed)."""
+        """The exact gauge of the iteration: zero-mean tables (the offset the exposures'
+        registrations absorb, else free to drift from iteration to iteration), then the
+        conformal gauge (holding ``b_1, b_2`` if the skew is fixed)."""
         keep = None if self.skew is None else self.skew[solution.chip]
-        return conformal_gauge(solution, keep_skew=keep)
+        return conformal_gauge(remove_table_mean(solution), keep_skew=keep)
 
     # -- one chip ----------------------------------------------------------------------
 
@@ -159,6 +161,15 @@ class ChipStage:
             if sol.chip in self.deconv:
                 ainv_y, ainv_x = self.deconv[sol.chip]
                 inc_x, inc_y = ainv_y @ inc_x @ ainv_x.T, ainv_y @ inc_y @ ainv_x.T
+            # The increment's smooth part (its projection on the cubic basis over the
+            # nodes) goes to the polynomial, its constant is dropped (an offset): otherwise
+            # table and polynomial trade the weakly constrained linear terms (skew, aspect)
+            # back and forth and the iteration creeps instead of converging. Exact to
+            # first order in the increment (~1e-3 px); the next iteration corrects the rest.
+            grid = self.grids[sol.chip]
+            (proj_x, inc_x), (proj_y, inc_y) = (table_projection(inc_x, grid),
+                                                table_projection(inc_y, grid))
+            a, b = a + proj_x[1:], b + proj_y[1:]
             tx, ty = tx + inc_x, ty + inc_y
             self.counts[sol.chip], self.refused[sol.chip] = fit.counts, fit.refused
         return self.gauge(sol.replace(a=tuple(a), b=tuple(b), table_x=tx, table_y=ty,
