@@ -25,7 +25,7 @@ from .pieces import (
     ZONE_SLACK,
     flat_pair,
     inverse_affines,
-    readonly,
+    table_arrays,
 )
 
 __all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "unfuse"]
@@ -132,10 +132,9 @@ class FusedChain(CompoundModel):
         return self.layout.table_inverse.table
 
     def table_arrays(self) -> tuple:
-        """``(g, tx, ty, use_table)``: the table as the kernels take it."""
-        table = self.table
-        return (table.grid.kernel_arrays, readonly(table.table_x), readonly(table.table_y),
-                not table.is_zero)
+        """``(g, tx, ty, use_table, reach, curvature)``: the table as the kernels take it
+        (:func:`~wfc3gwcs.fast.pieces.table_arrays`, computed once per table)."""
+        return table_arrays(self.table)
 
     def forward_params(self) -> np.ndarray:
         """The forward kernel vector ``p``, read live (a read-only array, the same object
@@ -165,12 +164,11 @@ class FusedChain(CompoundModel):
         return chain_jacobian(self.forward_params(), table.grid, table.table_x,
                               table.table_y, not table.is_zero, x, y)
 
-    def inverse_params(self) -> tuple[np.ndarray, np.ndarray, float, float, int]:
-        """``(q, p, reach, tolerance, max_iterations)`` of the inverse kernel, read live."""
+    def inverse_params(self) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """``(q, p, tolerance, max_iterations)`` of the inverse kernel, read live."""
         q, p = self._inverse_vectors()
         inv = self._solver()
-        reach = 1.5 * self.table.reach + 1e-9
-        return q, p, reach, inv.tolerance, inv.max_iterations
+        return q, p, inv.tolerance, inv.max_iterations
 
     def _solver(self):
         if self.kind == "distortion_inverse":
@@ -237,7 +235,7 @@ class FusedChain(CompoundModel):
         return self.layout.table_inverse.bounds_error
 
     def _run_forward(self, x, y, fill):
-        g, tx, ty, use_table = self.table_arrays()
+        g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         bad = kernels.run(kernels.forward,
                           (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
@@ -245,11 +243,12 @@ class FusedChain(CompoundModel):
         return out_x, out_y, bad
 
     def _run_inverse(self, X, Y, fill):
-        q, p, reach, tol, max_iter = self.inverse_params()
-        g, tx, ty, use_table = self.table_arrays()
+        q, p, tol, max_iter = self.inverse_params()
+        g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
         bad = kernels.run(kernels.inverse,
-                          (q, p, g, tx, ty, use_table, reach, _NO_T, _NO_S, _NO_BOX, 0),
+                          (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                           0),
                           (X, Y), (out_x, out_y),
                           (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return out_x, out_y, bad

@@ -142,74 +142,163 @@ def _poly_residual(p, u, v, xc, yc):
 
 # -- look-up table ---------------------------------------------------------------------
 #
-# ``g`` = (x_edges, x_start, x_count, x_nodes, y_edges, y_start, y_count, y_nodes, upper):
-# per axis the zone edges (detector edges included), the first table column/row and the
-# number of nodes of each zone, the node positions; ``upper[axis]`` is 1 if a point on a
-# line belongs to the zone above/right of it, 0 if to the zone below/left.
+# ``g`` (:func:`grid_arrays`), per axis (x: 0-6, y: 7-13): the zone edges (detector edges
+# included), the first table column/row and the number of nodes of each zone, the node
+# positions, the cells per pixel of each zone (``count / width``), 1 / the span of each
+# node interval (0 across zones) and the lines between zones padded with -inf, +inf; then
+# 14: ``upper`` per axis (1 if a point on a line belongs to the zone above/right of it, 0
+# if to the zone below/left); 15, 16: per axis the zone of each slice of a bucket table
+# (slices narrower than half the narrowest zone, so a point's zone is its slice's or a
+# neighbour); 17: ``(origin, 1 / slice width)`` of both axes. Zones, node intervals and
+# cells are found by index arithmetic and two comparisons, not by scans.
+
 
 def grid_arrays(grid) -> tuple:
     """Return the kernel form ``g`` of a :class:`~wfc3gwcs.models.LithographicGrid`."""
-    def axis(edges, cells, nodes):
+    def axis(edges, cells, nodes, upper):
+        edges = np.array(edges, dtype=float)
+        cells = np.array(cells, dtype=np.int64)
+        nodes = np.array(nodes, dtype=float)
         start = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int64)
-        return (np.array(edges, dtype=float), start, np.array(cells, dtype=np.int64),
-                np.array(nodes, dtype=float))
+        per_px = np.where(cells > 1, cells / np.diff(edges), 0.0)
+        inv_span = np.zeros(nodes.size)  # 0 past a zone's last node
+        for s0, n in zip(start, cells, strict=True):
+            for i in range(s0, s0 + n - 1):
+                inv_span[i] = 1.0 / (nodes[i + 1] - nodes[i])
+        lines = np.concatenate([[-np.inf], edges[1:-1], [np.inf]])
+        width = 0.5 * np.diff(edges).min()
+        count = int(np.ceil((edges[-1] - edges[0]) / width)) + 1
+        lows = edges[0] + width * np.arange(count)
+        bucket = np.searchsorted(edges[1:-1], lows, side="right" if upper else "left")
+        return ((edges, start, cells, nodes, per_px, inv_span, lines),
+                bucket.astype(np.int64), (edges[0], 1.0 / width))
 
-    upper = np.array([grid.x_line_zone == "upper", grid.y_line_zone == "upper"],
-                     dtype=np.int64)
-    return (*axis(grid.x_edges, grid.x_cells, grid.x_nodes),
-            *axis(grid.y_edges, grid.y_cells, grid.y_nodes), upper)
+    upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
+    ax, bx, fx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
+    ay, by, fy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
+    return (*ax, *ay, np.array(upper, dtype=np.int64), bx, by, np.array([*fx, *fy]))
+
+
+def unbounded_grid() -> tuple:
+    """A ``g`` without zones and without edges: the chip check of the kernels always
+    passes (for pieces without a table)."""
+    def axis():
+        return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
+                np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
+    return (*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
+            np.zeros(1, np.int64), np.zeros(4))
+
+
+def table_curvature(g, table_x, table_y) -> float:
+    """Bound (1/px) on the error left by a Newton step ``s`` of the table inverse, per
+    ``|s|**2``, when the step stays inside one bilinear cell.
+
+    Inside a cell the table is bilinear, so after a Newton step ``(sx, sy)`` the residual
+    is exactly ``c sx sy`` with ``c`` the cell's cross term ``(a11 - a10 - a01 + a00) /
+    (hx hy)``: the error is below ``|c| |s|**2 / 2`` times ``|J**-1|`` (< 1.01 for tables
+    of < 1 px). Returned: twice the largest ``|c|`` of both tables over all cells.
+    """
+    kx, ky = g[5][:-1], g[12][:-1]
+    worst = 0.0
+    for t in (np.asarray(table_x, dtype=float), np.asarray(table_y, dtype=float)):
+        if t.shape[0] < 2 or t.shape[1] < 2:
+            continue
+        cross = t[1:, 1:] - t[1:, :-1] - t[:-1, 1:] + t[:-1, :-1]
+        worst = max(worst, float(np.max(np.abs(cross) * ky[:, None] * kx[None, :])))
+    return 2.0 * worst
 
 
 @_inline
-def _zone(edges, v, upper):
-    # Zone index of v; a point on a line belongs to the zone above it if ``upper``.
-    z = 0
-    for k in range(1, edges.size - 1):
-        if upper:
-            z += v >= edges[k]
-        else:
-            z += v > edges[k]
+def _zone(lines, bucket, origin, per_bucket, upper, v):
+    # Zone index of finite v; a point on a line belongs to the zone above it if ``upper``.
+    # Outside the edges: the first or the last zone. The slice's zone, then one step up or
+    # down if v is beyond its lines. Branch-free (no Python-level ``if``): numba keeps
+    # the array arguments' reference counts out of the loop only within one basic block.
+    b = int(min(max((v - origin) * per_bucket, 0.0), bucket.size - 1.0))
+    z = bucket[b]
+    hi = lines[z + 1]
+    z += (v > hi) | ((v == hi) & (upper != 0))
+    lo = lines[z]
+    z -= (v < lo) | ((v == lo) & (upper == 0))
     return z
 
 
 @_inline
-def _interval(nodes, start, count, v):
-    # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count);
-    # beyond the zone's outer nodes the end interval is extended linearly.
-    if count == 1:
-        return start, start, 0.0, 0.0
-    i0 = start
-    for k in range(start + 1, start + count - 1):
-        i0 += v >= nodes[k]
-    i1 = i0 + 1
-    inv = 1.0 / (nodes[i1] - nodes[i0])
-    return i0, i1, (v - nodes[i0]) * inv, inv
+def _interval(edges, start, count, nodes, per_px, z, v):
+    """Table column (row) ``i0`` of the node interval of finite ``v`` in zone ``z``.
+
+    The interval a scan ``v >= nodes[k]`` over the zone's inner nodes would find (beyond
+    the zone's outer nodes its end interval, extended linearly), found by index arithmetic
+    -- inner nodes sit at cell centres, ``per_px`` cells a pixel -- then checked against
+    its two nodes. A single-node zone gives its node. Branch-free, like :func:`_zone`.
+    """
+    s0 = start[z]
+    last = max(count[z] - 2, 0)
+    k = int(min(max((v - edges[z]) * per_px[z] - 0.5, 0.0), last + 0.0))
+    k -= (k > 0) & (v < nodes[s0 + k])
+    k += (k < last) & (v >= nodes[min(s0 + k + 1, nodes.size - 1)])
+    return s0 + k
 
 
 @_inline
-def _table(g, tx, ty, x, y, zx, zy):
-    """Bilinear table values and their Jacobian at (x, y) inside zones (zx, zy)."""
-    i0, i1, t, kx = _interval(g[3], g[1][zx], g[2][zx], x)
-    j0, j1, s, ky = _interval(g[7], g[5][zy], g[6][zy], y)
-    a00, a01, a10, a11 = tx[j0, i0], tx[j0, i1], tx[j1, i0], tx[j1, i1]
-    b00, b01, b10, b11 = ty[j0, i0], ty[j0, i1], ty[j1, i0], ty[j1, i1]
+def _cell_x(g, zx, x):
+    return _interval(g[0], g[1], g[2], g[3], g[4], zx, x)
+
+
+@_inline
+def _cell_y(g, zy, y):
+    return _interval(g[7], g[8], g[9], g[10], g[11], zy, y)
+
+
+@_inline
+def _extent(nodes, start, count, z, i0):
+    """``(lo, hi)``: where the interval of node ``i0`` in zone ``z`` is the one in use
+    (open beyond the zone's outer nodes)."""
+    s0 = start[z]
+    last = s0 + max(count[z] - 2, 0)
+    lo = nodes[i0] if i0 > s0 else -np.inf
+    hi = nodes[i0 + 1] if i0 < last else np.inf
+    return lo, hi
+
+
+@_inline
+def _corners(t, i0, j0):
+    # The four node values around (i0, j0); past the last node (a single-node zone, whose
+    # weight is 0) the last one repeats.
+    i1 = min(i0 + 1, t.shape[1] - 1)
+    j1 = min(j0 + 1, t.shape[0] - 1)
+    return t[j0, i0], t[j0, i1], t[j1, i0], t[j1, i1]
+
+
+@_inline
+def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
+    """Value and gradient of the bilinear cell at weights ``(t, s)``."""
     abot, atop = a00 + t * (a01 - a00), a10 + t * (a11 - a10)
-    bbot, btop = b00 + t * (b01 - b00), b10 + t * (b11 - b10)
-    vx = abot + s * (atop - abot)
-    vy = bbot + s * (btop - bbot)
-    vxx = ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx
-    vxy = (atop - abot) * ky
-    vyx = ((1.0 - s) * (b01 - b00) + s * (b11 - b10)) * kx
-    vyy = (btop - bbot) * ky
-    return vx, vy, vxx, vxy, vyx, vyy
+    return (abot + s * (atop - abot), ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx,
+            (atop - abot) * ky)
+
+
+@_inline
+def _zones_at(g, x, y):
+    f = g[17]
+    return (_zone(g[6], g[15], f[0], f[1], g[14][0], x),
+            _zone(g[13], g[16], f[2], f[3], g[14][1], y))
 
 
 @_inline
 def _table_at(g, tx, ty, x, y):
     """Table values and Jacobian at (x, y), each point in its own zone."""
-    zx = _zone(g[0], x, g[8][0])
-    zy = _zone(g[4], y, g[8][1])
-    return _table(g, tx, ty, x, y, zx, zy)
+    zx, zy = _zones_at(g, x, y)
+    i0 = _cell_x(g, zx, x)
+    j0 = _cell_y(g, zy, y)
+    kx, ky = g[5][i0], g[12][j0]  # 0 in a single-node zone
+    t = (x - g[3][i0]) * kx
+    s = (y - g[10][j0]) * ky
+    a00, a01, a10, a11 = _corners(tx, i0, j0)
+    b00, b01, b10, b11 = _corners(ty, i0, j0)
+    vx, vxx, vxy = _bilinear(a00, a01, a10, a11, t, s, kx, ky)
+    vy, vyx, vyy = _bilinear(b00, b01, b10, b11, t, s, kx, ky)
+    return vx, vy, vxx, vxy, vyx, vyy
 
 
 @_inline
@@ -235,11 +324,33 @@ def _snap(edges, z, v, slack, upper):
 
 
 @_inline
-def _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter):
-    # Solve (x, y) + T_z(x, y) = (u, v) with the bilinear form of zones (zx, zy).
+def _cell_nodes(g, tx, ty, zx, zy, x, y):
+    """The bilinear cell of (x, y) in zones (zx, zy): its extent, origin node, 1/spans
+    and the corner values of both tables."""
+    i0 = _cell_x(g, zx, x)
+    j0 = _cell_y(g, zy, y)
+    xlo, xhi = _extent(g[3], g[1], g[2], zx, i0)
+    ylo, yhi = _extent(g[10], g[8], g[9], zy, j0)
+    return (xlo, xhi, ylo, yhi, g[3][i0], g[10][j0], g[5][i0], g[12][j0],
+            _corners(tx, i0, j0), _corners(ty, i0, j0))
+
+
+@_inline
+def _table_newton(g, tx, ty, zx, zy, u, v, tol, curv, max_iter):
+    """Solve (x, y) + T_z(x, y) = (u, v) with the bilinear form of zones (zx, zy).
+
+    Newton from (u, v). A step that stays inside one bilinear cell leaves an error below
+    ``curv |step|**2`` (:func:`table_curvature`), so the iteration stops as soon as that is
+    below ``tol`` (or the step itself is); the cell's nodes are reloaded only when the
+    iterate leaves it.
+    """
     x, y = u, v
+    xlo, xhi, ylo, yhi, x0, y0, kx, ky, a, b = _cell_nodes(g, tx, ty, zx, zy, x, y)
     for _ in range(max_iter):
-        lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
+        t = (x - x0) * kx
+        s = (y - y0) * ky
+        lx, lxx, lxy = _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)
+        ly, lyx, lyy = _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)
         fx = x + lx - u
         fy = y + ly - v
         j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
@@ -252,20 +363,29 @@ def _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter):
             return x, y, False
         if abs(sx) < tol and abs(sy) < tol:
             return x, y, True
+        if x >= xlo and x < xhi and y >= ylo and y < yhi:
+            if curv * (sx * sx + sy * sy) < tol:
+                return x, y, True
+        else:  # left the cell: load the new one
+            xlo, xhi, ylo, yhi, x0, y0, kx, ky, a, b = _cell_nodes(g, tx, ty, zx, zy, x, y)
     return x, y, False
 
 
 @_inline
-def _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack):
+def _table_inverse(g, tx, ty, reach, curv, u, v, tol, max_iter, zone_slack):
     """Raw (x, y) with (x, y) + T(x, y) = (u, v); returns (x, y, found).
 
     Each zone within ``reach`` of (u, v) is tried, the zones owning the lines first; the
     first solution inside its own zone is returned. In a gap (no preimage: the table jumps
     away from the line on both sides) the mean of the one-sided solutions is returned.
     """
-    xe, ye, up = g[0], g[4], g[8]
-    zx_lo, zx_hi = _zone(xe, u - reach, up[0]), _zone(xe, u + reach, up[0])
-    zy_lo, zy_hi = _zone(ye, v - reach, up[1]), _zone(ye, v + reach, up[1])
+    if not (abs(u) < 1e15 and abs(v) < 1e15):  # far off any chip (and not infinite)
+        return np.nan, np.nan, False
+    xe, ye, up, f = g[0], g[7], g[14], g[17]
+    zx_lo = _zone(g[6], g[15], f[0], f[1], up[0], u - reach)
+    zx_hi = _zone(g[6], g[15], f[0], f[1], up[0], u + reach)
+    zy_lo = _zone(g[13], g[16], f[2], f[3], up[1], v - reach)
+    zy_hi = _zone(g[13], g[16], f[2], f[3], up[1], v + reach)
     zx_a, zx_b = (zx_hi, zx_lo) if up[0] else (zx_lo, zx_hi)
     zy_a, zy_b = (zy_hi, zy_lo) if up[1] else (zy_lo, zy_hi)
     sx, sy, cnt = 0.0, 0.0, 0
@@ -278,9 +398,11 @@ def _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack):
             continue
         if combo == 3 and (zx_a == zx_b or zy_a == zy_b):
             continue
-        xs, ys, conv = _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter)
+        xs, ys, conv = _table_newton(g, tx, ty, zx, zy, u, v, tol, curv, max_iter)
         if not conv:
             continue
+        if zx_a == zx_b and zy_a == zy_b:
+            return xs, ys, True  # one zone within reach: its solution is the preimage
         xs, inx = _snap(xe, zx, xs, zone_slack, up[0])
         ys, iny = _snap(ye, zy, ys, zone_slack, up[1])
         if inx and iny:
@@ -423,7 +545,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     ``(dxt, dyt)`` instead of the meta position.
     """
     x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    y_lo, y_hi = g[7][0], g[7][g[7].size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     want_jac = (mode & FORWARD_JACOBIAN) != 0
@@ -485,7 +607,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     return bad
 
 
-def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, out_x,
+def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
              out_y, fill, tol, max_iter, zone_slack, edge_slack):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
 
@@ -496,7 +618,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, 
     the chip check.
     """
     x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    y_lo, y_hi = g[7][0], g[7][g[7].size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & INVERSE_SKY) != 0
     n = a_in.size
@@ -533,7 +655,8 @@ def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, 
                 if ok:
                     u, v, ok = _slow_poly_inverse(p, xc[k], yc[k], tol, max_iter)
             if ok and use_table:
-                u, v, ok = _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack)
+                u, v, ok = _table_inverse(g, tx, ty, reach, curv, u, v, tol, max_iter,
+                                          zone_slack)
             if ok:
                 ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
                       and v >= y_lo - edge_slack and v <= y_hi + edge_slack)

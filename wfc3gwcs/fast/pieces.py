@@ -26,6 +26,7 @@ __all__ = [
     "invert_table",
     "polynomial_params",
     "readonly",
+    "table_arrays",
     "table_values",
 ]
 
@@ -55,9 +56,38 @@ def readonly(a) -> np.ndarray:
 
 _EMPTY_TABLE = readonly(np.zeros((1, 1)))
 #: A grid without zones and without edges: the chip check of the kernels always passes.
-_UNBOUNDED = (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
-              np.zeros(1), np.array([-np.inf, np.inf]), np.zeros(1, np.int64),
-              np.ones(1, np.int64), np.zeros(1), np.ones(2, np.int64))
+_UNBOUNDED = kernels.unbounded_grid()
+
+#: Kernel forms of tables (:func:`table_arrays`), by the identity of the table's arrays.
+_TABLES: dict[tuple[int, int, int], tuple] = {}
+_TABLES_MAX = 64
+
+
+def table_arrays(table) -> tuple:
+    """``(g, tx, ty, use_table, reach, curvature)``: a
+    :class:`~wfc3gwcs.models.LithographicTable` as the kernels take it.
+
+    ``reach`` (pixels) is how far from a point the table inverse looks for zones (1.5 x
+    the largest correction, the table's own reach with a margin), ``curvature`` the bound
+    of :func:`~wfc3gwcs.fast.kernels.table_curvature`. Computed once per table: the
+    table's arrays are read-only and replaced (not edited) when it changes, so they are
+    cached by identity (and recomputed for a writeable array).
+    """
+    grid, tx, ty = table.grid, table.table_x, table.table_y
+    key = (id(grid), id(tx), id(ty))
+    hit = _TABLES.get(key)
+    if hit is not None and hit[0] is grid and hit[1] is tx and hit[2] is ty:
+        return hit[3]
+    g = grid.kernel_arrays
+    tx_r, ty_r = readonly(tx), readonly(ty)
+    use = bool(tx_r.any() or ty_r.any())
+    reach = 1.5 * float(max(np.abs(tx_r).max(), np.abs(ty_r).max())) + 1e-9
+    out = (g, tx_r, ty_r, use, reach, kernels.table_curvature(g, tx_r, ty_r))
+    if not (tx.flags.writeable or ty.flags.writeable):
+        if len(_TABLES) >= _TABLES_MAX:
+            _TABLES.pop(next(iter(_TABLES)))
+        _TABLES[key] = (grid, tx, ty, out)  # held: no id is reused while cached
+    return out
 
 
 def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY_AFFINE,
@@ -113,6 +143,7 @@ def _flat(a, b):
 
 
 _ZERO_P = forward_params()
+_ZERO_Q = inverse_affines(_ZERO_P)
 
 
 def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
@@ -132,11 +163,10 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     grid's domain (NaN elsewhere). Rule at lines: see :class:`~wfc3gwcs.models.TableInverse`."""
     (u, v), shape = _flat(u, v)
     out_x, out_y = np.empty_like(u), np.empty_like(v)
-    reach = 1.5 * table.reach + 1e-9
+    g, tx, ty, use_table, reach, curv = table_arrays(table)
     kernels.run(kernels.inverse,
-                (inverse_affines(_ZERO_P), _ZERO_P, table.grid.kernel_arrays,
-                 readonly(table.table_x), readonly(table.table_y), not table.is_zero, reach,
-                 _NO_T, _NO_S, _NO_BOX, 0),
+                (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                 0),
                 (u, v), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
@@ -152,7 +182,7 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
     kernels.run(kernels.inverse,
                 (inverse_affines(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
-                 _NO_T, _NO_S, _NO_BOX, 0),
+                 0.0, _NO_T, _NO_S, _NO_BOX, 0),
                 (xc, yc), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)

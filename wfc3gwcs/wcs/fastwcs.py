@@ -98,7 +98,7 @@ class _Plan:
         return self._with_ltv(self.dist.forward_params()), self.meta(), self._sky()
 
     def inverse(self):
-        q, p, reach, tol, max_iter = self.dist.inverse_params()
+        q, p, tol, max_iter = self.dist.inverse_params()
         t = self.meta()
         cached = self._t_cache
         if cached is None or cached[0] is not t:
@@ -107,7 +107,7 @@ class _Plan:
             tr = -minv @ np.array(t[8:10])
             cached = (t, np.concatenate([minv.ravel(), tr, t[:4]]))
             self._t_cache = cached
-        return q, self._with_ltv(p), reach, tol, max_iter, cached[1], self._sky()
+        return q, self._with_ltv(p), tol, max_iter, cached[1], self._sky()
 
     def _sky(self) -> np.ndarray:
         v = self.sky()
@@ -172,7 +172,7 @@ class FastWCS(WCS):
                                     fill_value=fill_value, **kwargs)
         x, y, shape = _flat(args)
         p, t, s = plan.forward()
-        g, tx, ty, use_table = plan.dist.table_arrays()
+        g, tx, ty, use_table = plan.dist.table_arrays()[:4]
         box, use_box = self._box(with_bounding_box)
         mode = kernels.FORWARD_SKY | (kernels.USE_BOX if use_box else 0)
         out_a, out_d = np.empty_like(x), np.empty_like(y)
@@ -189,12 +189,13 @@ class FastWCS(WCS):
             return super().invert(*args, with_bounding_box=with_bounding_box,
                                   fill_value=fill_value, **kwargs)
         a, d, shape = _flat(args)
-        q, p, reach, tol, max_iter, tinv, s = plan.inverse()
-        g, tx, ty, use_table = plan.dist.table_arrays()
+        q, p, tol, max_iter, tinv, s = plan.inverse()
+        g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
         mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        kernels.run(kernels.inverse, (q, p, g, tx, ty, use_table, reach, tinv, s, box, mode),
+        kernels.run(kernels.inverse, (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box,
+                                         mode),
                     (a, d), (out_x, out_y),
                     (float(fill_value), tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return _shaped(out_x, out_y, shape)
