@@ -111,3 +111,54 @@ def test_pixel_centres_on_lines_round_trip_exactly(chip):
     yy = np.concatenate([yy, np.full(xh.size, Y_LINES[chip])])
     xi, yi = model.inverse(*model(x, yy))
     assert np.abs(xi - x).max() < 1e-6 and np.abs(yi - yy).max() < 1e-6
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_table_inverse_of_every_bundled_table_is_exact(chip, rng):
+    # The table Newton stops by the table's curvature bound after a step inside one
+    # bilinear cell: it must still be exact to the tolerance, for every real table.
+    x = rng.uniform(0.0, 4096.0, 4000)
+    y = rng.uniform(0.0, 2051.0, x.size)
+    for name in wfc3gwcs.FILTERS:
+        sol = wfc3gwcs.bundled_solution(name, chip)
+        table = wfc3gwcs.LithographicTable(sol.table_x, sol.table_y, chip=chip)
+        inverse = wfc3gwcs.TableInverse(table, bounds_error=False)
+        dx, dy = table(x, y)
+        xi, yi = inverse(x + dx, y + dy)
+        ok = np.isfinite(xi)
+        away = (np.abs(X_LINES[:, None] + 0.5 - x).min(axis=0) > 0.3) & (
+            np.abs(Y_LINES[chip] + 0.5 - y) > 0.3)
+        assert ok[away].all()
+        assert np.abs(xi - x)[away].max() < 1e-9 and np.abs(yi - y)[away].max() < 1e-9
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_forward_of_inverse_is_exact_on_and_near_lines(chip, rng):
+    # On a line, and 1e-9 .. 1e-3 px either side of it, forward(inverse(X)) = X to 1e-9 px
+    # for the real tables (the preimage in the zone that owns the point is found).
+    model = wfc3gwcs.distortion_model("F606W", chip)
+    offsets = np.array([0.0, 1e-9, -1e-9, 1e-6, -1e-6, 1e-3, -1e-3])
+    y = rng.uniform(0.0, 2050.0, X_LINES.size * offsets.size)
+    x = np.repeat(X_LINES, offsets.size) + np.tile(offsets, X_LINES.size)
+    xh = rng.uniform(0.0, 4095.0, offsets.size * 20)
+    yh = Y_LINES[chip] + np.tile(offsets, 20)
+    x, y = np.concatenate([x, xh]), np.concatenate([y, yh])
+    X, Y = model(x, y)
+    X2, Y2 = model(*model.inverse(X, Y))
+    assert np.abs(X2 - X).max() < 1e-9 and np.abs(Y2 - Y).max() < 1e-9
+
+
+def test_results_do_not_depend_on_the_order_of_points(rng):
+    # The kernels reuse the previous point's table cell: any order gives the same numbers.
+    model = wfc3gwcs.distortion_model("F814W", 2)
+    y, x = np.mgrid[-0.5:2050.5:3.7, -0.5:4095.5:3.7]
+    x, y = x.ravel(), y.ravel()
+    order = rng.permutation(x.size)
+    X, Y = model(x, y)
+    Xs, Ys = model(x[order], y[order])
+    np.testing.assert_array_equal(Xs, X[order])
+    np.testing.assert_array_equal(Ys, Y[order])
+    xi, yi = model.inverse(X, Y)
+    xs, ys = model.inverse(X[order], Y[order])
+    np.testing.assert_array_equal(xs, xi[order])
+    np.testing.assert_array_equal(ys, yi[order])

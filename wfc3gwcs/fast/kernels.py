@@ -149,8 +149,10 @@ def _poly_residual(p, u, v, xc, yc):
 # 14: ``upper`` per axis (1 if a point on a line belongs to the zone above/right of it, 0
 # if to the zone below/left); 15, 16: per axis the zone of each slice of a bucket table
 # (slices narrower than half the narrowest zone, so a point's zone is its slice's or a
-# neighbour); 17: ``(origin, 1 / slice width)`` of both axes. Zones, node intervals and
-# cells are found by index arithmetic and two comparisons, not by scans.
+# neighbour); 17: ``(origin, 1 / slice width)`` of both axes; 18-21: each zone as a
+# half-open range ``[lo, hi)`` (the rule at lines applied; +-1e300 at the detector edges),
+# x then y. Zones, node intervals and cells are found by index arithmetic and two
+# comparisons, not by scans.
 
 
 def grid_arrays(grid) -> tuple:
@@ -170,13 +172,18 @@ def grid_arrays(grid) -> tuple:
         count = int(np.ceil((edges[-1] - edges[0]) / width)) + 1
         lows = edges[0] + width * np.arange(count)
         bucket = np.searchsorted(edges[1:-1], lows, side="right" if upper else "left")
+        # each zone as a half-open range [lo, hi) with the rule at lines applied
+        lo = edges[:-1].copy() if upper else np.nextafter(edges[:-1], np.inf)
+        hi = edges[1:].copy() if upper else np.nextafter(edges[1:], np.inf)
+        lo[0], hi[-1] = -1e300, 1e300
         return ((edges, start, cells, nodes, per_px, inv_span, lines),
-                bucket.astype(np.int64), (edges[0], 1.0 / width))
+                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi))
 
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
-    ax, bx, fx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
-    ay, by, fy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
-    return (*ax, *ay, np.array(upper, dtype=np.int64), bx, by, np.array([*fx, *fy]))
+    ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
+    ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
+    return (*ax, *ay, np.array(upper, dtype=np.int64), bx, by, np.array([*fx, *fy]), *zx,
+            *zy)
 
 
 def unbounded_grid() -> tuple:
@@ -186,7 +193,7 @@ def unbounded_grid() -> tuple:
         return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
                 np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
     return (*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
-            np.zeros(1, np.int64), np.zeros(4))
+            np.zeros(1, np.int64), np.zeros(4), *[np.array([-1e300]), np.array([1e300])] * 2)
 
 
 def table_curvature(g, table_x, table_y) -> float:
@@ -241,23 +248,24 @@ def _interval(edges, start, count, nodes, per_px, z, v):
 
 
 @_inline
-def _cell_x(g, zx, x):
-    return _interval(g[0], g[1], g[2], g[3], g[4], zx, x)
-
-
-@_inline
-def _cell_y(g, zy, y):
-    return _interval(g[7], g[8], g[9], g[10], g[11], zy, y)
-
-
-@_inline
 def _extent(nodes, start, count, z, i0):
     """``(lo, hi)``: where the interval of node ``i0`` in zone ``z`` is the one in use
-    (open beyond the zone's outer nodes)."""
+    (beyond the zone's outer nodes: +-1e300). Branch-free."""
     s0 = start[z]
     last = s0 + max(count[z] - 2, 0)
-    lo = nodes[i0] if i0 > s0 else -np.inf
-    hi = nodes[i0 + 1] if i0 < last else np.inf
+    lo = nodes[i0] - (i0 == s0) * 1e300
+    hi = nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300
+    return lo, hi
+
+
+@_inline
+def _cell_range(nodes, start, count, zone_lo, zone_hi, z, i0):
+    """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (in
+    the forward, which never extends a zone). Branch-free."""
+    s0 = start[z]
+    last = s0 + max(count[z] - 2, 0)
+    lo = max(nodes[i0] - (i0 == s0) * 1e300, zone_lo[z])
+    hi = min(nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300, zone_hi[z])
     return lo, hi
 
 
@@ -279,21 +287,17 @@ def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
 
 
 @_inline
-def _zones_at(g, x, y):
-    f = g[17]
-    return (_zone(g[6], g[15], f[0], f[1], g[14][0], x),
-            _zone(g[13], g[16], f[2], f[3], g[14][1], y))
-
-
-@_inline
-def _table_at(g, tx, ty, x, y):
-    """Table values and Jacobian at (x, y), each point in its own zone."""
-    zx, zy = _zones_at(g, x, y)
-    i0 = _cell_x(g, zx, x)
-    j0 = _cell_y(g, zy, y)
-    kx, ky = g[5][i0], g[12][j0]  # 0 in a single-node zone
-    t = (x - g[3][i0]) * kx
-    s = (y - g[10][j0]) * ky
+def _table_at(x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, upx, upy,
+              x_b, y_b, fr, tx, ty, x, y):
+    """Table values and Jacobian at (x, y), each point in its own zone (the arrays of
+    ``g`` passed one by one: a tuple argument costs reference counting per call)."""
+    zx = _zone(x_l, x_b, fr[0], fr[1], upx, x)
+    zy = _zone(y_l, y_b, fr[2], fr[3], upy, y)
+    i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, x)
+    j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, y)
+    kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
+    t = (x - x_n[i0]) * kx
+    s = (y - y_n[j0]) * ky
     a00, a01, a10, a11 = _corners(tx, i0, j0)
     b00, b01, b10, b11 = _corners(ty, i0, j0)
     vx, vxx, vxy = _bilinear(a00, a01, a10, a11, t, s, kx, ky)
@@ -302,21 +306,19 @@ def _table_at(g, tx, ty, x, y):
 
 
 @_inline
-def _snap(edges, z, v, slack, upper):
-    """``v`` moved into zone ``z`` if within ``slack`` of it, and whether it was.
+def _snap(lo, hi, first, last, v, slack, upper):
+    """``v`` moved into the zone ``[lo, hi]`` if within ``slack`` of it, and whether it was.
 
     A zone owns the line at its lower edge if ``upper`` (else the line at its upper edge);
-    detector edges always belong to their zone.
+    detector edges (``first``, ``last``: the zone is the first, the last) always belong to
+    their zone. Scalars only (see :func:`_zone`).
     """
-    last = edges.size - 2
-    lo = edges[z]
-    hi = edges[z + 1]
     if upper:
-        top = hi if z == last else np.nextafter(hi, -np.inf)
+        top = hi if last else np.nextafter(hi, -np.inf)
         bottom = lo
     else:
         top = hi
-        bottom = lo if z == 0 else np.nextafter(lo, np.inf)
+        bottom = lo if first else np.nextafter(lo, np.inf)
     inside = v >= bottom - slack and v <= top + slack
     if inside:
         v = min(max(v, bottom), top)
@@ -324,95 +326,32 @@ def _snap(edges, z, v, slack, upper):
 
 
 @_inline
-def _cell_nodes(g, tx, ty, zx, zy, x, y):
+def _cell_nodes(xe, xs, xc, xn, xp, xk, ye, ys, yc, yn, yp, yk, tx, ty, zx, zy, x, y):
     """The bilinear cell of (x, y) in zones (zx, zy): its extent, origin node, 1/spans
-    and the corner values of both tables."""
-    i0 = _cell_x(g, zx, x)
-    j0 = _cell_y(g, zy, y)
-    xlo, xhi = _extent(g[3], g[1], g[2], zx, i0)
-    ylo, yhi = _extent(g[10], g[8], g[9], zy, j0)
-    return (xlo, xhi, ylo, yhi, g[3][i0], g[10][j0], g[5][i0], g[12][j0],
+    and the corner values of both tables (``x*``, ``y*``: the axes' arrays of ``g``).
+    Branch-free."""
+    i0 = _interval(xe, xs, xc, xn, xp, zx, x)
+    j0 = _interval(ye, ys, yc, yn, yp, zy, y)
+    xlo, xhi = _extent(xn, xs, xc, zx, i0)
+    ylo, yhi = _extent(yn, ys, yc, zy, j0)
+    return (xlo, xhi, ylo, yhi, xn[i0], yn[j0], xk[i0], yk[j0],
             _corners(tx, i0, j0), _corners(ty, i0, j0))
 
 
 @_inline
-def _table_newton(g, tx, ty, zx, zy, u, v, tol, curv, max_iter):
-    """Solve (x, y) + T_z(x, y) = (u, v) with the bilinear form of zones (zx, zy).
-
-    Newton from (u, v). A step that stays inside one bilinear cell leaves an error below
-    ``curv |step|**2`` (:func:`table_curvature`), so the iteration stops as soon as that is
-    below ``tol`` (or the step itself is); the cell's nodes are reloaded only when the
-    iterate leaves it.
-    """
-    x, y = u, v
-    xlo, xhi, ylo, yhi, x0, y0, kx, ky, a, b = _cell_nodes(g, tx, ty, zx, zy, x, y)
-    for _ in range(max_iter):
-        t = (x - x0) * kx
-        s = (y - y0) * ky
-        lx, lxx, lxy = _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)
-        ly, lyx, lyy = _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)
-        fx = x + lx - u
-        fy = y + ly - v
-        j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
-        det = j11 * j22 - j12 * j21
-        sx = (j22 * fx - j12 * fy) / det
-        sy = (j11 * fy - j21 * fx) / det
-        x -= sx
-        y -= sy
-        if not (math.isfinite(sx) and math.isfinite(sy)):
-            return x, y, False
-        if abs(sx) < tol and abs(sy) < tol:
-            return x, y, True
-        if x >= xlo and x < xhi and y >= ylo and y < yhi:
-            if curv * (sx * sx + sy * sy) < tol:
-                return x, y, True
-        else:  # left the cell: load the new one
-            xlo, xhi, ylo, yhi, x0, y0, kx, ky, a, b = _cell_nodes(g, tx, ty, zx, zy, x, y)
-    return x, y, False
-
-
-@_inline
-def _table_inverse(g, tx, ty, reach, curv, u, v, tol, max_iter, zone_slack):
-    """Raw (x, y) with (x, y) + T(x, y) = (u, v); returns (x, y, found).
-
-    Each zone within ``reach`` of (u, v) is tried, the zones owning the lines first; the
-    first solution inside its own zone is returned. In a gap (no preimage: the table jumps
-    away from the line on both sides) the mean of the one-sided solutions is returned.
-    """
-    if not (abs(u) < 1e15 and abs(v) < 1e15):  # far off any chip (and not infinite)
-        return np.nan, np.nan, False
-    xe, ye, up, f = g[0], g[7], g[14], g[17]
-    zx_lo = _zone(g[6], g[15], f[0], f[1], up[0], u - reach)
-    zx_hi = _zone(g[6], g[15], f[0], f[1], up[0], u + reach)
-    zy_lo = _zone(g[13], g[16], f[2], f[3], up[1], v - reach)
-    zy_hi = _zone(g[13], g[16], f[2], f[3], up[1], v + reach)
-    zx_a, zx_b = (zx_hi, zx_lo) if up[0] else (zx_lo, zx_hi)
-    zy_a, zy_b = (zy_hi, zy_lo) if up[1] else (zy_lo, zy_hi)
-    sx, sy, cnt = 0.0, 0.0, 0
-    for combo in range(4):
-        zx = zx_a if combo < 2 else zx_b
-        zy = zy_a if combo % 2 == 0 else zy_b
-        if combo == 1 and zy_a == zy_b:
-            continue
-        if combo == 2 and zx_a == zx_b:
-            continue
-        if combo == 3 and (zx_a == zx_b or zy_a == zy_b):
-            continue
-        xs, ys, conv = _table_newton(g, tx, ty, zx, zy, u, v, tol, curv, max_iter)
-        if not conv:
-            continue
-        if zx_a == zx_b and zy_a == zy_b:
-            return xs, ys, True  # one zone within reach: its solution is the preimage
-        xs, inx = _snap(xe, zx, xs, zone_slack, up[0])
-        ys, iny = _snap(ye, zy, ys, zone_slack, up[1])
-        if inx and iny:
-            return xs, ys, True
-        sx += xs
-        sy += ys
-        cnt += 1
-    if cnt == 0:
-        return np.nan, np.nan, False
-    return sx / cnt, sy / cnt, True
+def _newton_step(cell, x, y, u, v):
+    """One Newton step of ``(x, y) + T(x, y) = (u, v)`` in the bilinear ``cell`` of
+    :func:`_cell_nodes`: the step ``(sx, sy)`` to subtract."""
+    x0, y0, kx, ky, a, b = cell[4], cell[5], cell[6], cell[7], cell[8], cell[9]
+    t = (x - x0) * kx
+    s = (y - y0) * ky
+    lx, lxx, lxy = _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)
+    ly, lyx, lyy = _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)
+    fx = x + lx - u
+    fy = y + ly - v
+    j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
+    det = j11 * j22 - j12 * j21
+    return (j22 * fx - j12 * fy) / det, (j11 * fy - j21 * fx) / det
 
 
 # -- polynomial inverse ----------------------------------------------------------------
@@ -544,12 +483,19 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
     ``(dxt, dyt)`` instead of the meta position.
     """
-    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[7][0], g[7][g[7].size - 1]
+    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
+    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
+    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     want_jac = (mode & FORWARD_JACOBIAN) != 0
     delta = (mode & FORWARD_DELTA) != 0
+    x_zlo, x_zhi, y_zlo, y_zhi = g[18], g[19], g[20], g[21]
+    cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
+    kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
+    a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     bad = 0
     for i in range(x.size):
         xi_, yi_ = x[i], y[i]
@@ -568,7 +514,23 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
             continue
         dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if use_table:
-            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(g, tx, ty, xp, yp)
+            # The cell of the previous point is reused while points stay in it (a grid
+            # of points stays ~100 points in each): the same nodes, the same numbers.
+            if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
+                zx = _zone(x_l, x_b, fr[0], fr[1], upx, xp)
+                zy = _zone(y_l, y_b, fr[2], fr[3], upy, yp)
+                i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, xp)
+                j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, yp)
+                cx_lo, cx_hi = _cell_range(x_n, x_s, x_c, x_zlo, x_zhi, zx, i0)
+                cy_lo, cy_hi = _cell_range(y_n, y_s, y_c, y_zlo, y_zhi, zy, j0)
+                kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
+                x0, y0 = x_n[i0], y_n[j0]
+                a00, a01, a10, a11 = _corners(tx, i0, j0)
+                b00, b01, b10, b11 = _corners(ty, i0, j0)
+            tt = (xp - x0) * kx
+            ss = (yp - y0) * ky
+            dxt, lxx, lxy = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)
+            dyt, lyx, lyy = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)
         if delta:
             out_a[i] = dxt
             out_b[i] = dyt
@@ -617,11 +579,17 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     then per point the iterative path where that did not converge, the table inverse and
     the chip check.
     """
-    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[7][0], g[7][g[7].size - 1]
+    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
+    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
+    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & INVERSE_SKY) != 0
     n = a_in.size
+    czx, czy = -1, -1  # the zones of the cell in use: none yet
+    zero4 = (0.0, 0.0, 0.0, 0.0)
+    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
     xc = np.empty(CHUNK)
     yc = np.empty(CHUNK)
     u0 = np.empty(CHUNK)
@@ -655,8 +623,78 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 if ok:
                     u, v, ok = _slow_poly_inverse(p, xc[k], yc[k], tol, max_iter)
             if ok and use_table:
-                u, v, ok = _table_inverse(g, tx, ty, reach, curv, u, v, tol, max_iter,
-                                          zone_slack)
+                # The table step: (x, y) with (x, y) + T(x, y) = (u, v). Written here, not
+                # in a helper: an array handed to a helper with branches costs two atomic
+                # reference-count updates per point (see _zone).
+                #
+                # Each zone within ``reach`` of (u, v) is tried, the zones owning the lines
+                # first; the first solution inside its own zone is returned. In a gap (no
+                # preimage: the table jumps away from the line on both sides) the mean of
+                # the one-sided solutions is returned. In each zone: Newton from (u, v); a
+                # step that stays inside one bilinear cell leaves an error below
+                # ``curv |step|**2`` (table_curvature), so the iteration stops as soon as
+                # that is below ``tol`` (or the step itself is); the cell's nodes are
+                # reloaded only when the iterate leaves it.
+                ok = abs(u) < 1e15 and abs(v) < 1e15  # far off any chip, or infinite
+                zx_lo = _zone(x_l, x_b, fr[0], fr[1], upx, u - reach)
+                zx_hi = _zone(x_l, x_b, fr[0], fr[1], upx, u + reach)
+                zy_lo = _zone(y_l, y_b, fr[2], fr[3], upy, v - reach)
+                zy_hi = _zone(y_l, y_b, fr[2], fr[3], upy, v + reach)
+                zx_a, zx_b = (zx_hi, zx_lo) if upx else (zx_lo, zx_hi)
+                zy_a, zy_b = (zy_hi, zy_lo) if upy else (zy_lo, zy_hi)
+                single = zx_a == zx_b and zy_a == zy_b
+                sx_sum, sy_sum, cnt, found = 0.0, 0.0, 0, False
+                for combo in range(4 if ok else 0):
+                    zx = zx_a if combo < 2 else zx_b
+                    zy = zy_a if combo % 2 == 0 else zy_b
+                    if (combo == 1 or combo == 3) and zy_a == zy_b:
+                        continue
+                    if combo >= 2 and zx_a == zx_b:
+                        continue
+                    xs, ys = u, v
+                    # the last point's cell is reused if this one starts in it (grids)
+                    if not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
+                            and ys >= cell[2] and ys < cell[3]):
+                        cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                           y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                        czx, czy = zx, zy
+                    conv = False
+                    for _ in range(max_iter):
+                        sx, sy = _newton_step(cell, xs, ys, u, v)
+                        xs -= sx
+                        ys -= sy
+                        if not (math.isfinite(sx) and math.isfinite(sy)):
+                            break
+                        if abs(sx) < tol and abs(sy) < tol:
+                            conv = True
+                            break
+                        if (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
+                                and ys < cell[3]):
+                            if curv * (sx * sx + sy * sy) < tol:
+                                conv = True
+                                break
+                        else:  # left the cell: load the new one
+                            cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                               y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                            czx, czy = zx, zy
+                    if not conv:
+                        continue
+                    if single:  # one zone within reach: its solution is the preimage
+                        u, v, found = xs, ys, True
+                        break
+                    xs, inx = _snap(x_e[zx], x_e[zx + 1], zx == 0, zx == x_e.size - 2, xs,
+                                    zone_slack, upx)
+                    ys, iny = _snap(y_e[zy], y_e[zy + 1], zy == 0, zy == y_e.size - 2, ys,
+                                    zone_slack, upy)
+                    if inx and iny:
+                        u, v, found = xs, ys, True
+                        break
+                    sx_sum += xs
+                    sy_sum += ys
+                    cnt += 1
+                if not found and cnt:
+                    u, v, found = sx_sum / cnt, sy_sum / cnt, True
+                ok = found
             if ok:
                 ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
                       and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
