@@ -2,6 +2,10 @@
 
 Run by hand: ``python benchmarks/bench_speed.py [--repeat N]``. Every row is timed in this
 run on this machine, best of ``--repeat``; ratios are against the anchors named in the row.
+The bundled solution is the released one, with its real look-up tables. Also printed: the
+load average (before and after), ``import wfc3gwcs`` and the first use in a fresh process
+with an empty compile cache (``NUMBA_CACHE_DIR`` a new empty folder), each measured in a
+subprocess.
 
 Anchors:
 
@@ -18,6 +22,9 @@ import argparse
 import copy
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
 
@@ -51,6 +58,40 @@ def peak_extra_bytes(func) -> int:
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     return peak
+
+
+_COLD = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+import wfc3gwcs
+from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
+t1 = time.perf_counter()
+model = wfc3gwcs.distortion_model("F606W", 1)
+X, Y = model(np.array([10.0, 2000.0]), np.array([20.0, 1000.0]))
+model.inverse(X, Y)
+model(10.0, 20.0)
+model.inverse(float(X[0]), float(Y[0]))
+w = wcs_from_exposure(bundled_exposure_path()).wcs["SCI,1"]
+ra, dec = w(np.array([10.0, 2000.0]), np.array([20.0, 1000.0]))
+w.invert(ra, dec)
+w(10.0, 20.0)
+w.invert(float(ra[0]), float(dec[0]))
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+_IMPORT = "import time; t0 = time.perf_counter(); import wfc3gwcs; print(time.perf_counter() - t0)"
+
+
+def in_subprocess(code: str, cache: str | None = None) -> list[float]:
+    """Run ``code`` in a fresh interpreter (with ``NUMBA_CACHE_DIR=cache`` if given) and
+    return the numbers it prints."""
+    env = dict(os.environ)
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"] = cache
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    return [float(v) for v in out.split()]
 
 
 def fits_anchor() -> FitsWCS:
@@ -101,7 +142,10 @@ def main() -> None:
     n = x.size
     print(f"wfc3gwcs {wfc3gwcs.__version__}, numpy {np.__version__}, python"
           f" {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores")
-    print(f"full chip = {n} points (4096 x 2051); best of {r}")
+    table = wfc3gwcs.distortion_model("F606W", 1).table
+    print(f"full chip = {n} points (4096 x 2051); best of {r}; bundled solution with its"
+          f" real look-up tables (largest value {table.reach:.3f} px)")
+    print("load average at start: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
     rows = []
 
     out1, out2 = np.empty_like(x), np.empty_like(y)
@@ -138,16 +182,28 @@ def main() -> None:
          f"{t_inv / t_fast:.2f}x our forward; max round-trip error {err:.1e} px"),
     ]
 
+    r0, d0 = (float(v) for v in fast(100.0, 200.0))
     c_fits = per_call(lambda: fw.all_pix2world(100.0, 200.0, 0))
+    c_fits_inv = per_call(lambda: fw.all_world2pix(r0, d0, 0))
     c_fast = per_call(lambda: fast(100.0, 200.0))
-    c_fast_inv = per_call(lambda: fast.invert(201.68, -47.47))
+    c_fast_inv = per_call(lambda: fast.invert(r0, d0))
+    sky = fast.pixel_to_world(100.0, 200.0)
+    c_p2w_fits = per_call(lambda: fw.pixel_to_world(100.0, 200.0))
     c_p2w = per_call(lambda: fast.pixel_to_world(100.0, 200.0))
+    c_w2p_fits = per_call(lambda: fw.world_to_pixel(sky))
+    c_w2p = per_call(lambda: fast.world_to_pixel(sky))
     rows += [
         ("one point: astropy.wcs all_pix2world", c_fits, ""),
-        ("one point: FastWCS wcs(x, y)", c_fast, f"{c_fast / c_fits:.1f}x astropy.wcs"),
-        ("one point: FastWCS invert", c_fast_inv, f"{c_fast_inv / c_fits:.1f}x astropy.wcs"),
+        ("one point: FastWCS wcs(x, y)", c_fast, f"{c_fast / c_fits:.2f}x astropy.wcs"),
+        ("one point: astropy.wcs all_world2pix", c_fits_inv, ""),
+        ("one point: FastWCS invert", c_fast_inv,
+         f"{c_fast_inv / c_fits_inv:.2f}x astropy.wcs all_world2pix"),
+        ("one point: astropy.wcs pixel_to_world", c_p2w_fits, ""),
         ("one point: FastWCS pixel_to_world (SkyCoord)", c_p2w,
-         f"{c_p2w / c_fits:.1f}x astropy.wcs"),
+         f"{c_p2w / c_p2w_fits:.2f}x astropy.wcs"),
+        ("one point: astropy.wcs world_to_pixel", c_w2p_fits, ""),
+        ("one point: FastWCS world_to_pixel (SkyCoord)", c_w2p,
+         f"{c_w2p / c_w2p_fits:.2f}x astropy.wcs"),
     ]
 
     model = wfc3gwcs.distortion_model("F606W", 1)
@@ -166,10 +222,22 @@ def main() -> None:
         ("peak extra memory, inverse", None, f"{peak_i / out_bytes:.2f}x outputs"),
     ]
 
+    t_import = min(in_subprocess(_IMPORT)[0] for _ in range(r))
+    with tempfile.TemporaryDirectory() as cache:
+        cold_import, cold_use = in_subprocess(_COLD, cache)
+        _warm_import, warm_use = in_subprocess(_COLD, cache)
+    rows += [
+        ("import wfc3gwcs (fresh process)", t_import, ""),
+        ("first use, empty compile cache (forward, inverse, scalars, WCS both ways)",
+         cold_use, f"import {cold_import:.2f} s; the same with the cache filled:"
+         f" {warm_use:.2f} s"),
+    ]
+
     print(f"{'row':<58} {'time':>10}  ratio")
     for name, t, note in rows:
         shown = "" if t is None else (f"{t * 1e6:8.1f} us" if t < 1e-2 else f"{t:8.3f} s ")
         print(f"{name:<58} {shown:>10}  {note}")
+    print("load average at end: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))
 
 
 if __name__ == "__main__":
