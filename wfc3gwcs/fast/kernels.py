@@ -142,92 +142,183 @@ def _poly_residual(p, u, v, xc, yc):
 
 # -- look-up table ---------------------------------------------------------------------
 #
-# ``g`` = (x_edges, x_start, x_count, x_nodes, y_edges, y_start, y_count, y_nodes, upper):
-# per axis the zone edges (detector edges included), the first table column/row and the
-# number of nodes of each zone, the node positions; ``upper[axis]`` is 1 if a point on a
-# line belongs to the zone above/right of it, 0 if to the zone below/left.
+# ``g`` (:func:`grid_arrays`), per axis (x: 0-6, y: 7-13): the zone edges (detector edges
+# included), the first table column/row and the number of nodes of each zone, the node
+# positions, the cells per pixel of each zone (``count / width``), 1 / the span of each
+# node interval (0 across zones) and the lines between zones padded with -inf, +inf; then
+# 14: ``upper`` per axis (1 if a point on a line belongs to the zone above/right of it, 0
+# if to the zone below/left); 15, 16: per axis the zone of each slice of a bucket table
+# (slices narrower than half the narrowest zone, so a point's zone is its slice's or a
+# neighbour); 17: ``(origin, 1 / slice width)`` of both axes; 18-21: each zone as a
+# half-open range ``[lo, hi)`` (the rule at lines applied; +-1e300 at the detector edges),
+# x then y. Zones, node intervals and cells are found by index arithmetic and two
+# comparisons, not by scans.
+
 
 def grid_arrays(grid) -> tuple:
     """Return the kernel form ``g`` of a :class:`~wfc3gwcs.models.LithographicGrid`."""
-    def axis(edges, cells, nodes):
+    def axis(edges, cells, nodes, upper):
+        edges = np.array(edges, dtype=float)
+        cells = np.array(cells, dtype=np.int64)
+        nodes = np.array(nodes, dtype=float)
         start = np.concatenate([[0], np.cumsum(cells)[:-1]]).astype(np.int64)
-        return (np.array(edges, dtype=float), start, np.array(cells, dtype=np.int64),
-                np.array(nodes, dtype=float))
+        per_px = np.where(cells > 1, cells / np.diff(edges), 0.0)
+        inv_span = np.zeros(nodes.size)  # 0 past a zone's last node
+        for s0, n in zip(start, cells, strict=True):
+            for i in range(s0, s0 + n - 1):
+                inv_span[i] = 1.0 / (nodes[i + 1] - nodes[i])
+        lines = np.concatenate([[-np.inf], edges[1:-1], [np.inf]])
+        width = 0.5 * np.diff(edges).min()
+        count = int(np.ceil((edges[-1] - edges[0]) / width)) + 1
+        lows = edges[0] + width * np.arange(count)
+        bucket = np.searchsorted(edges[1:-1], lows, side="right" if upper else "left")
+        # each zone as a half-open range [lo, hi) with the rule at lines applied
+        lo = edges[:-1].copy() if upper else np.nextafter(edges[:-1], np.inf)
+        hi = edges[1:].copy() if upper else np.nextafter(edges[1:], np.inf)
+        lo[0], hi[-1] = -1e300, 1e300
+        return ((edges, start, cells, nodes, per_px, inv_span, lines),
+                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi))
 
-    upper = np.array([grid.x_line_zone == "upper", grid.y_line_zone == "upper"],
-                     dtype=np.int64)
-    return (*axis(grid.x_edges, grid.x_cells, grid.x_nodes),
-            *axis(grid.y_edges, grid.y_cells, grid.y_nodes), upper)
+    upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
+    ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
+    ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
+    return (*ax, *ay, np.array(upper, dtype=np.int64), bx, by, np.array([*fx, *fy]), *zx,
+            *zy)
+
+
+def unbounded_grid() -> tuple:
+    """A ``g`` without zones and without edges: the chip check of the kernels always
+    passes (for pieces without a table)."""
+    def axis():
+        return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
+                np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
+    return (*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
+            np.zeros(1, np.int64), np.zeros(4), *[np.array([-1e300]), np.array([1e300])] * 2)
+
+
+def table_curvature(g, table_x, table_y) -> float:
+    """Bound (1/px) on the error left by a Newton step ``s`` of the table inverse, per
+    ``|s|**2``, when the step stays inside one bilinear cell.
+
+    Inside a cell the table is bilinear, so after a Newton step ``(sx, sy)`` the residual
+    is exactly ``c sx sy`` with ``c`` the cell's cross term ``(a11 - a10 - a01 + a00) /
+    (hx hy)``: the error is below ``|c| |s|**2 / 2`` times ``|J**-1|`` (< 1.01 for tables
+    of < 1 px). Returned: twice the largest ``|c|`` of both tables over all cells.
+    """
+    kx, ky = g[5][:-1], g[12][:-1]
+    worst = 0.0
+    for t in (np.asarray(table_x, dtype=float), np.asarray(table_y, dtype=float)):
+        if t.shape[0] < 2 or t.shape[1] < 2:
+            continue
+        cross = t[1:, 1:] - t[1:, :-1] - t[:-1, 1:] + t[:-1, :-1]
+        worst = max(worst, float(np.max(np.abs(cross) * ky[:, None] * kx[None, :])))
+    return 2.0 * worst
 
 
 @_inline
-def _zone(edges, v, upper):
-    # Zone index of v; a point on a line belongs to the zone above it if ``upper``.
-    z = 0
-    for k in range(1, edges.size - 1):
-        if upper:
-            z += v >= edges[k]
-        else:
-            z += v > edges[k]
+def _zone(lines, bucket, origin, per_bucket, upper, v):
+    # Zone index of finite v; a point on a line belongs to the zone above it if ``upper``.
+    # Outside the edges: the first or the last zone. The slice's zone, then one step up or
+    # down if v is beyond its lines. Branch-free (no Python-level ``if``): numba keeps
+    # the array arguments' reference counts out of the loop only within one basic block.
+    b = int(min(max((v - origin) * per_bucket, 0.0), bucket.size - 1.0))
+    z = bucket[b]
+    hi = lines[z + 1]
+    z += (v > hi) | ((v == hi) & (upper != 0))
+    lo = lines[z]
+    z -= (v < lo) | ((v == lo) & (upper == 0))
     return z
 
 
 @_inline
-def _interval(nodes, start, count, v):
-    # Nodes (i0, i1), weight t and 1/span of v inside the zone [start, start+count);
-    # beyond the zone's outer nodes the end interval is extended linearly.
-    if count == 1:
-        return start, start, 0.0, 0.0
-    i0 = start
-    for k in range(start + 1, start + count - 1):
-        i0 += v >= nodes[k]
-    i1 = i0 + 1
-    inv = 1.0 / (nodes[i1] - nodes[i0])
-    return i0, i1, (v - nodes[i0]) * inv, inv
+def _interval(edges, start, count, nodes, per_px, z, v):
+    """Table column (row) ``i0`` of the node interval of finite ``v`` in zone ``z``.
+
+    The interval a scan ``v >= nodes[k]`` over the zone's inner nodes would find (beyond
+    the zone's outer nodes its end interval, extended linearly), found by index arithmetic
+    -- inner nodes sit at cell centres, ``per_px`` cells a pixel -- then checked against
+    its two nodes. A single-node zone gives its node. Branch-free, like :func:`_zone`.
+    """
+    s0 = start[z]
+    last = max(count[z] - 2, 0)
+    k = int(min(max((v - edges[z]) * per_px[z] - 0.5, 0.0), last + 0.0))
+    k -= (k > 0) & (v < nodes[s0 + k])
+    k += (k < last) & (v >= nodes[min(s0 + k + 1, nodes.size - 1)])
+    return s0 + k
 
 
 @_inline
-def _table(g, tx, ty, x, y, zx, zy):
-    """Bilinear table values and their Jacobian at (x, y) inside zones (zx, zy)."""
-    i0, i1, t, kx = _interval(g[3], g[1][zx], g[2][zx], x)
-    j0, j1, s, ky = _interval(g[7], g[5][zy], g[6][zy], y)
-    a00, a01, a10, a11 = tx[j0, i0], tx[j0, i1], tx[j1, i0], tx[j1, i1]
-    b00, b01, b10, b11 = ty[j0, i0], ty[j0, i1], ty[j1, i0], ty[j1, i1]
+def _extent(nodes, start, count, z, i0):
+    """``(lo, hi)``: where the interval of node ``i0`` in zone ``z`` is the one in use
+    (beyond the zone's outer nodes: +-1e300). Branch-free."""
+    s0 = start[z]
+    last = s0 + max(count[z] - 2, 0)
+    lo = nodes[i0] - (i0 == s0) * 1e300
+    hi = nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300
+    return lo, hi
+
+
+@_inline
+def _cell_range(nodes, start, count, zone_lo, zone_hi, z, i0):
+    """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (in
+    the forward, which never extends a zone). Branch-free."""
+    s0 = start[z]
+    last = s0 + max(count[z] - 2, 0)
+    lo = max(nodes[i0] - (i0 == s0) * 1e300, zone_lo[z])
+    hi = min(nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300, zone_hi[z])
+    return lo, hi
+
+
+@_inline
+def _corners(t, i0, j0):
+    # The four node values around (i0, j0); past the last node (a single-node zone, whose
+    # weight is 0) the last one repeats.
+    i1 = min(i0 + 1, t.shape[1] - 1)
+    j1 = min(j0 + 1, t.shape[0] - 1)
+    return t[j0, i0], t[j0, i1], t[j1, i0], t[j1, i1]
+
+
+@_inline
+def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
+    """Value and gradient of the bilinear cell at weights ``(t, s)``."""
     abot, atop = a00 + t * (a01 - a00), a10 + t * (a11 - a10)
-    bbot, btop = b00 + t * (b01 - b00), b10 + t * (b11 - b10)
-    vx = abot + s * (atop - abot)
-    vy = bbot + s * (btop - bbot)
-    vxx = ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx
-    vxy = (atop - abot) * ky
-    vyx = ((1.0 - s) * (b01 - b00) + s * (b11 - b10)) * kx
-    vyy = (btop - bbot) * ky
+    return (abot + s * (atop - abot), ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx,
+            (atop - abot) * ky)
+
+
+@_inline
+def _table_at(x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, upx, upy,
+              x_b, y_b, fr, tx, ty, x, y):
+    """Table values and Jacobian at (x, y), each point in its own zone (the arrays of
+    ``g`` passed one by one: a tuple argument costs reference counting per call)."""
+    zx = _zone(x_l, x_b, fr[0], fr[1], upx, x)
+    zy = _zone(y_l, y_b, fr[2], fr[3], upy, y)
+    i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, x)
+    j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, y)
+    kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
+    t = (x - x_n[i0]) * kx
+    s = (y - y_n[j0]) * ky
+    a00, a01, a10, a11 = _corners(tx, i0, j0)
+    b00, b01, b10, b11 = _corners(ty, i0, j0)
+    vx, vxx, vxy = _bilinear(a00, a01, a10, a11, t, s, kx, ky)
+    vy, vyx, vyy = _bilinear(b00, b01, b10, b11, t, s, kx, ky)
     return vx, vy, vxx, vxy, vyx, vyy
 
 
 @_inline
-def _table_at(g, tx, ty, x, y):
-    """Table values and Jacobian at (x, y), each point in its own zone."""
-    zx = _zone(g[0], x, g[8][0])
-    zy = _zone(g[4], y, g[8][1])
-    return _table(g, tx, ty, x, y, zx, zy)
-
-
-@_inline
-def _snap(edges, z, v, slack, upper):
-    """``v`` moved into zone ``z`` if within ``slack`` of it, and whether it was.
+def _snap(lo, hi, first, last, v, slack, upper):
+    """``v`` moved into the zone ``[lo, hi]`` if within ``slack`` of it, and whether it was.
 
     A zone owns the line at its lower edge if ``upper`` (else the line at its upper edge);
-    detector edges always belong to their zone.
+    detector edges (``first``, ``last``: the zone is the first, the last) always belong to
+    their zone. Scalars only (see :func:`_zone`).
     """
-    last = edges.size - 2
-    lo = edges[z]
-    hi = edges[z + 1]
     if upper:
-        top = hi if z == last else np.nextafter(hi, -np.inf)
+        top = hi if last else np.nextafter(hi, -np.inf)
         bottom = lo
     else:
         top = hi
-        bottom = lo if z == 0 else np.nextafter(lo, np.inf)
+        bottom = lo if first else np.nextafter(lo, np.inf)
     inside = v >= bottom - slack and v <= top + slack
     if inside:
         v = min(max(v, bottom), top)
@@ -235,62 +326,32 @@ def _snap(edges, z, v, slack, upper):
 
 
 @_inline
-def _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter):
-    # Solve (x, y) + T_z(x, y) = (u, v) with the bilinear form of zones (zx, zy).
-    x, y = u, v
-    for _ in range(max_iter):
-        lx, ly, lxx, lxy, lyx, lyy = _table(g, tx, ty, x, y, zx, zy)
-        fx = x + lx - u
-        fy = y + ly - v
-        j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
-        det = j11 * j22 - j12 * j21
-        sx = (j22 * fx - j12 * fy) / det
-        sy = (j11 * fy - j21 * fx) / det
-        x -= sx
-        y -= sy
-        if not (math.isfinite(sx) and math.isfinite(sy)):
-            return x, y, False
-        if abs(sx) < tol and abs(sy) < tol:
-            return x, y, True
-    return x, y, False
+def _cell_nodes(xe, xs, xc, xn, xp, xk, ye, ys, yc, yn, yp, yk, tx, ty, zx, zy, x, y):
+    """The bilinear cell of (x, y) in zones (zx, zy): its extent, origin node, 1/spans
+    and the corner values of both tables (``x*``, ``y*``: the axes' arrays of ``g``).
+    Branch-free."""
+    i0 = _interval(xe, xs, xc, xn, xp, zx, x)
+    j0 = _interval(ye, ys, yc, yn, yp, zy, y)
+    xlo, xhi = _extent(xn, xs, xc, zx, i0)
+    ylo, yhi = _extent(yn, ys, yc, zy, j0)
+    return (xlo, xhi, ylo, yhi, xn[i0], yn[j0], xk[i0], yk[j0],
+            _corners(tx, i0, j0), _corners(ty, i0, j0))
 
 
 @_inline
-def _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack):
-    """Raw (x, y) with (x, y) + T(x, y) = (u, v); returns (x, y, found).
-
-    Each zone within ``reach`` of (u, v) is tried, the zones owning the lines first; the
-    first solution inside its own zone is returned. In a gap (no preimage: the table jumps
-    away from the line on both sides) the mean of the one-sided solutions is returned.
-    """
-    xe, ye, up = g[0], g[4], g[8]
-    zx_lo, zx_hi = _zone(xe, u - reach, up[0]), _zone(xe, u + reach, up[0])
-    zy_lo, zy_hi = _zone(ye, v - reach, up[1]), _zone(ye, v + reach, up[1])
-    zx_a, zx_b = (zx_hi, zx_lo) if up[0] else (zx_lo, zx_hi)
-    zy_a, zy_b = (zy_hi, zy_lo) if up[1] else (zy_lo, zy_hi)
-    sx, sy, cnt = 0.0, 0.0, 0
-    for combo in range(4):
-        zx = zx_a if combo < 2 else zx_b
-        zy = zy_a if combo % 2 == 0 else zy_b
-        if combo == 1 and zy_a == zy_b:
-            continue
-        if combo == 2 and zx_a == zx_b:
-            continue
-        if combo == 3 and (zx_a == zx_b or zy_a == zy_b):
-            continue
-        xs, ys, conv = _table_newton(g, tx, ty, zx, zy, u, v, tol, max_iter)
-        if not conv:
-            continue
-        xs, inx = _snap(xe, zx, xs, zone_slack, up[0])
-        ys, iny = _snap(ye, zy, ys, zone_slack, up[1])
-        if inx and iny:
-            return xs, ys, True
-        sx += xs
-        sy += ys
-        cnt += 1
-    if cnt == 0:
-        return np.nan, np.nan, False
-    return sx / cnt, sy / cnt, True
+def _newton_step(cell, x, y, u, v):
+    """One Newton step of ``(x, y) + T(x, y) = (u, v)`` in the bilinear ``cell`` of
+    :func:`_cell_nodes`: the step ``(sx, sy)`` to subtract."""
+    x0, y0, kx, ky, a, b = cell[4], cell[5], cell[6], cell[7], cell[8], cell[9]
+    t = (x - x0) * kx
+    s = (y - y0) * ky
+    lx, lxx, lxy = _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)
+    ly, lyx, lyy = _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)
+    fx = x + lx - u
+    fy = y + ly - v
+    j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
+    det = j11 * j22 - j12 * j21
+    return (j22 * fx - j12 * fy) / det, (j11 * fy - j21 * fx) / det
 
 
 # -- polynomial inverse ----------------------------------------------------------------
@@ -422,12 +483,19 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
     ``(dxt, dyt)`` instead of the meta position.
     """
-    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
+    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
+    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     want_jac = (mode & FORWARD_JACOBIAN) != 0
     delta = (mode & FORWARD_DELTA) != 0
+    x_zlo, x_zhi, y_zlo, y_zhi = g[18], g[19], g[20], g[21]
+    cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
+    kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
+    a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     bad = 0
     for i in range(x.size):
         xi_, yi_ = x[i], y[i]
@@ -446,7 +514,23 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
             continue
         dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if use_table:
-            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(g, tx, ty, xp, yp)
+            # The cell of the previous point is reused while points stay in it (a grid
+            # of points stays ~100 points in each): the same nodes, the same numbers.
+            if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
+                zx = _zone(x_l, x_b, fr[0], fr[1], upx, xp)
+                zy = _zone(y_l, y_b, fr[2], fr[3], upy, yp)
+                i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, xp)
+                j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, yp)
+                cx_lo, cx_hi = _cell_range(x_n, x_s, x_c, x_zlo, x_zhi, zx, i0)
+                cy_lo, cy_hi = _cell_range(y_n, y_s, y_c, y_zlo, y_zhi, zy, j0)
+                kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
+                x0, y0 = x_n[i0], y_n[j0]
+                a00, a01, a10, a11 = _corners(tx, i0, j0)
+                b00, b01, b10, b11 = _corners(ty, i0, j0)
+            tt = (xp - x0) * kx
+            ss = (yp - y0) * ky
+            dxt, lxx, lxy = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)
+            dyt, lyx, lyy = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)
         if delta:
             out_a[i] = dxt
             out_b[i] = dyt
@@ -485,7 +569,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     return bad
 
 
-def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, out_x,
+def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
              out_y, fill, tol, max_iter, zone_slack, edge_slack):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
 
@@ -495,11 +579,17 @@ def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, 
     then per point the iterative path where that did not converge, the table inverse and
     the chip check.
     """
-    x_lo, x_hi = g[0][0], g[0][g[0].size - 1]
-    y_lo, y_hi = g[4][0], g[4][g[4].size - 1]
+    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
+    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
+    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & INVERSE_SKY) != 0
     n = a_in.size
+    czx, czy = -1, -1  # the zones of the cell in use: none yet
+    zero4 = (0.0, 0.0, 0.0, 0.0)
+    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
     xc = np.empty(CHUNK)
     yc = np.empty(CHUNK)
     u0 = np.empty(CHUNK)
@@ -533,7 +623,78 @@ def _inverse(q, p, g, tx, ty, use_table, reach, tinv, s, box, mode, a_in, b_in, 
                 if ok:
                     u, v, ok = _slow_poly_inverse(p, xc[k], yc[k], tol, max_iter)
             if ok and use_table:
-                u, v, ok = _table_inverse(g, tx, ty, reach, u, v, tol, max_iter, zone_slack)
+                # The table step: (x, y) with (x, y) + T(x, y) = (u, v). Written here, not
+                # in a helper: an array handed to a helper with branches costs two atomic
+                # reference-count updates per point (see _zone).
+                #
+                # Each zone within ``reach`` of (u, v) is tried, the zones owning the lines
+                # first; the first solution inside its own zone is returned. In a gap (no
+                # preimage: the table jumps away from the line on both sides) the mean of
+                # the one-sided solutions is returned. In each zone: Newton from (u, v); a
+                # step that stays inside one bilinear cell leaves an error below
+                # ``curv |step|**2`` (table_curvature), so the iteration stops as soon as
+                # that is below ``tol`` (or the step itself is); the cell's nodes are
+                # reloaded only when the iterate leaves it.
+                ok = abs(u) < 1e15 and abs(v) < 1e15  # far off any chip, or infinite
+                zx_lo = _zone(x_l, x_b, fr[0], fr[1], upx, u - reach)
+                zx_hi = _zone(x_l, x_b, fr[0], fr[1], upx, u + reach)
+                zy_lo = _zone(y_l, y_b, fr[2], fr[3], upy, v - reach)
+                zy_hi = _zone(y_l, y_b, fr[2], fr[3], upy, v + reach)
+                zx_a, zx_b = (zx_hi, zx_lo) if upx else (zx_lo, zx_hi)
+                zy_a, zy_b = (zy_hi, zy_lo) if upy else (zy_lo, zy_hi)
+                single = zx_a == zx_b and zy_a == zy_b
+                sx_sum, sy_sum, cnt, found = 0.0, 0.0, 0, False
+                for combo in range(4 if ok else 0):
+                    zx = zx_a if combo < 2 else zx_b
+                    zy = zy_a if combo % 2 == 0 else zy_b
+                    if (combo == 1 or combo == 3) and zy_a == zy_b:
+                        continue
+                    if combo >= 2 and zx_a == zx_b:
+                        continue
+                    xs, ys = u, v
+                    # the last point's cell is reused if this one starts in it (grids)
+                    if not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
+                            and ys >= cell[2] and ys < cell[3]):
+                        cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                           y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                        czx, czy = zx, zy
+                    conv = False
+                    for _ in range(max_iter):
+                        sx, sy = _newton_step(cell, xs, ys, u, v)
+                        xs -= sx
+                        ys -= sy
+                        if not (math.isfinite(sx) and math.isfinite(sy)):
+                            break
+                        if abs(sx) < tol and abs(sy) < tol:
+                            conv = True
+                            break
+                        if (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
+                                and ys < cell[3]):
+                            if curv * (sx * sx + sy * sy) < tol:
+                                conv = True
+                                break
+                        else:  # left the cell: load the new one
+                            cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                               y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                            czx, czy = zx, zy
+                    if not conv:
+                        continue
+                    if single:  # one zone within reach: its solution is the preimage
+                        u, v, found = xs, ys, True
+                        break
+                    xs, inx = _snap(x_e[zx], x_e[zx + 1], zx == 0, zx == x_e.size - 2, xs,
+                                    zone_slack, upx)
+                    ys, iny = _snap(y_e[zy], y_e[zy + 1], zy == 0, zy == y_e.size - 2, ys,
+                                    zone_slack, upy)
+                    if inx and iny:
+                        u, v, found = xs, ys, True
+                        break
+                    sx_sum += xs
+                    sy_sum += ys
+                    cnt += 1
+                if not found and cnt:
+                    u, v, found = sx_sum / cnt, sy_sum / cnt, True
+                ok = found
             if ok:
                 ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
                       and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
