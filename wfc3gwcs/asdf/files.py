@@ -49,6 +49,10 @@ def _key_for(obj: Any) -> str:
 
     from ..solution import Solution
 
+    if isinstance(obj, dict) and obj:  # e.g. ``ExposureWCS.wcs``: {"SCI,1": WCS, ...}
+        keys = {_key_for(value) for value in obj.values()}
+        if len(keys) == 1 and keys <= {"wcs", "model"}:
+            return keys.pop()
     if isinstance(obj, Solution):
         return "solution"
     if isinstance(obj, WCS):
@@ -57,23 +61,32 @@ def _key_for(obj: Any) -> str:
         return "model"
     raise TypeError(
         f"cannot save a {type(obj).__name__}: expected a wfc3gwcs Solution, a gwcs.WCS or an"
-        " astropy.modeling Model"
+        " astropy.modeling Model (or a mapping of WCSs or of models)"
     )
 
 
-def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
+         portable: bool = False) -> Path:
     """Write ``obj`` to the ASDF file ``path``, atomically.
 
     Parameters
     ----------
     obj : Solution, gwcs.WCS or astropy.modeling.Model
-        The object. Model inputs keep their own pixel convention (``distortion_model``
-        takes astropy pixels, centre of first pixel at 0, and returns the meta frame in the
-        paper's convention, centre of pixel (1, 1) at (0.5, 0.5)); nothing is converted.
+        The object, or a mapping of WCSs or of models (e.g. ``ExposureWCS.wcs``). Model
+        inputs keep their own pixel convention (``distortion_model`` takes astropy pixels,
+        centre of first pixel at 0, and returns the meta frame in the paper's convention,
+        centre of pixel (1, 1) at (0.5, 0.5)); nothing is converted.
     path : str or path-like
         Target file. Its directory must exist.
     overwrite : bool
         Replace an existing file (default False: raise ``FileExistsError``).
+    portable : bool
+        Write standard transform tags only (:mod:`wfc3gwcs.asdf.portable`), so asdf,
+        asdf-astropy and gwcs without wfc3gwcs can evaluate the file: the look-up table as
+        ``Tabular2D`` zones, step inverses of standard models (accurate beyond 1 px of a
+        lithographic line; the measured error is recorded under ``wfc3gwcs_portable``). A
+        Solution is written as its model chain. :func:`load` restores the exact models.
+        Default False: the package's own tags and exact inverses.
 
     Returns
     -------
@@ -88,8 +101,13 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False) -> 
         If ``obj`` cannot be serialised (e.g. a table with NaN values); no file is left
         behind.
     """
-    key = _key_for(obj)
-    return atomic_write(path, lambda stream: asdf.AsdfFile({key: obj}).write_to(stream),
+    if portable:
+        from .portable import portable_tree
+
+        tree = portable_tree(obj)
+    else:
+        tree = {_key_for(obj): obj}
+    return atomic_write(path, lambda stream: asdf.AsdfFile(tree).write_to(stream),
                         overwrite=overwrite,
                         hint="pass overwrite=True (command line: --overwrite)")
 
@@ -262,7 +280,9 @@ def load(path: str | os.PathLike[str]) -> Any:
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
     check_inverse_tables(tree[keys[0]], path)
-    return _restore(tree[keys[0]])
+    from .portable import restore_exact  # a portable file's exact models (no-op otherwise)
+
+    return _restore(restore_exact(tree[keys[0]]))
 
 
 def _conversion_error(path: Path, caught: list[warnings.WarningMessage],
