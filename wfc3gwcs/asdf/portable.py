@@ -69,9 +69,11 @@ __all__ = [
     "PORTABLE_KEY",
     "START_DEGREE",
     "make_portable",
+    "portable_metadata",
     "portable_table",
     "portable_tree",
     "restore_exact",
+    "solution_metadata",
     "table_from_portable",
 ]
 
@@ -617,13 +619,23 @@ def _plain_meta(value: Any) -> Any:
     return str(value)
 
 
+def solution_metadata(solution) -> dict[str, Any]:
+    """A :class:`~wfc3gwcs.solution.Solution`'s numbers and provenance as plain YAML: the
+    solution document (``solution-1.1.0``) without its model chain and tag."""
+    from .solution import SolutionConverter
+
+    doc = SolutionConverter().to_yaml_tree(solution, None, None)
+    doc.pop("model")
+    return _plain_meta(doc)
+
+
 def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
     """The plain metadata of a portable file holding ``obj`` (see :func:`make_portable`)."""
     from gwcs import WCS
 
     from .. import __version__
     from ..solution import Solution
-    from .solution import BIBCODE, SolutionConverter
+    from .solution import BIBCODE
 
     meta: dict[str, Any] = {
         "format": FORMAT,
@@ -638,9 +650,7 @@ def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
         "chains": chains,
     }
     if isinstance(obj, Solution):
-        doc = SolutionConverter().to_yaml_tree(obj, None, None)
-        doc.pop("model")
-        meta["solution"] = doc
+        meta["solution"] = solution_metadata(obj)
     wcss = obj if isinstance(obj, dict) else {"wcs": obj}
     pointing = {k: getattr(w, "wfc3gwcs_meta", None) for k, w in wcss.items()
                 if isinstance(w, WCS)}

@@ -8,7 +8,9 @@ The input ``_flt``/``_flc`` file is opened read-only and never modified. The ASD
     source:       the input file name
 
 Read it back with ``asdf.open(path)["wcs"]["SCI,1"]`` (the wfc3gwcs ASDF extension is
-registered on install).
+registered on install). With ``--portable`` the WCSs use standard transform tags only
+(:mod:`wfc3gwcs.asdf.portable`; plain metadata under ``wfc3gwcs_portable``), so asdf and
+gwcs evaluate them without wfc3gwcs; ``wfc3gwcs.load`` restores the exact ones.
 """
 
 from __future__ import annotations
@@ -52,6 +54,11 @@ def add_parser(subparsers) -> None:
                         " 0.5 px rms or its scale more than 1e-3 off nominal (default: refuse;"
                         " real headers fit at 0.02-0.03 px)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    p.add_argument("--portable", action="store_true",
+                   help="standard transform tags only, so asdf + gwcs without wfc3gwcs"
+                        " evaluate the WCSs (world_to_pixel to 1e-3 px beyond 1 px of a"
+                        " lithographic line; see docs/asdf.md); wfc3gwcs loads the exact"
+                        " WCSs back")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: on a terminal with 5+ images)")
     p.set_defaults(func=run)
@@ -100,6 +107,14 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
     }
     if solution is not None:
         tree["solution_used"] = {str(c): s for c, s in solution.items()}
+    if getattr(args, "portable", False):
+        from ..asdf import portable
+
+        tree["wcs"], chains = portable.make_portable(exposure.wcs)
+        tree[portable.PORTABLE_KEY] = portable.portable_metadata(exposure.wcs, chains)
+        if solution is not None:
+            tree["solution_used"] = {str(c): portable.solution_metadata(s)
+                                     for c, s in solution.items()}
     write_tree(tree, output, overwrite=args.overwrite)
     print(f"wfc3gwcs attach: {image.name}: {len(exposure.wcs)} chip(s)"
           f" ({', '.join(exposure.wcs)}), one pointing for all")

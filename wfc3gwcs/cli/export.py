@@ -37,6 +37,11 @@ def add_parser(subparsers) -> None:
                    help="output file (default: FILTER_chipN.asdf), or with --all the output"
                         " directory (default: current directory; created if missing)")
     p.add_argument("--overwrite", action="store_true", help="replace existing files")
+    p.add_argument("--portable", action="store_true",
+                   help="standard transform tags only, readable and evaluable by asdf +"
+                        " gwcs without wfc3gwcs: the model chain, with the solution's numbers"
+                        " and provenance as plain metadata (see docs/asdf.md); wfc3gwcs"
+                        " loads it back as the exact chain")
     p.set_defaults(func=run)
 
 
@@ -63,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"-o {path} is a directory; give a file name (or use --all)")
         jobs = [(name, args.chip, path)]
     for filter, chip, path in jobs:
-        save(bundled_solution(filter, chip), path, overwrite=args.overwrite)
+        save(bundled_solution(filter, chip), path, overwrite=args.overwrite,
+             portable=args.portable)
         print(f"wrote {path} ({filter} chip {chip})")
     return 0
