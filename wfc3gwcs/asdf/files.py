@@ -50,9 +50,9 @@ def _key_for(obj: Any) -> str:
     from ..solution import Solution
 
     if isinstance(obj, dict) and obj:  # e.g. ``ExposureWCS.wcs``: {"SCI,1": WCS, ...}
-        keys = {_key_for(value) for value in obj.values()}
-        if len(keys) == 1 and keys <= {"wcs", "model"}:
-            return keys.pop()
+        for key, kind in (("wcs", WCS), ("model", Model)):
+            if all(isinstance(value, kind) for value in obj.values()):
+                return key
     if isinstance(obj, Solution):
         return "solution"
     if isinstance(obj, WCS):
