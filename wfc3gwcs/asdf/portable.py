@@ -684,6 +684,7 @@ def restore_exact(obj: Any) -> Any:
 class _Restorer:
     def __init__(self):
         self.exact: dict[int, Model] = {}  # id(portable model) -> exact model
+        self.pending: dict[int, Model] = {}
 
     def restore(self, obj):
         from gwcs import WCS
@@ -712,7 +713,7 @@ class _Restorer:
         step.inverse = TableInverse(table, bounds_error=table.bounds_error,
                                     name="table_inverse")
         if model._user_inverse is not None:
-            self.exact[id(model._user_inverse)] = step.inverse
+            self.pending[id(model._user_inverse)] = step.inverse
         return step
 
     def polynomial_step(self, model) -> Model:
@@ -726,7 +727,7 @@ class _Restorer:
             step.name = "polynomial_correction"
             step.inverse = PolynomialInverse(model.right, name="polynomial_inverse")
             if model._user_inverse is not None:
-                self.exact[id(model._user_inverse)] = step.inverse
+                self.pending[id(model._user_inverse)] = step.inverse
             return step
         return model
 
@@ -734,12 +735,15 @@ class _Restorer:
         parts = stages(model)
         if len(parts) not in (4, 5):
             return None
+        self.pending = {}
         table = self.table_step(parts[1])
         if table is None:
             return None
         candidate = _compose([parts[0], table, self.polynomial_step(parts[2]), *parts[3:]])
         if forward_layout(candidate) is None:
             return None
+        # the portable step inverses (wherever else they appear) become the exact ones
+        self.exact.update(self.pending)
         candidate.name = model.name
         candidate.inputs, candidate.outputs = model.inputs, model.outputs
         if model._user_bounding_box is not None:
