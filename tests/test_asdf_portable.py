@@ -130,8 +130,6 @@ print(json.dumps(report, default=str))
 @pytest.fixture(scope="module")
 def plain_site(tmp_path_factory) -> Path:
     """A site directory of this venv's packages without wfc3gwcs (symbolic links)."""
-    import site
-
     import asdf
 
     source = Path(asdf.__file__).resolve().parent.parent
@@ -142,7 +140,6 @@ def plain_site(tmp_path_factory) -> Path:
         if name.startswith(("wfc3gwcs", "__editable__")) or "wfc3gwcs" in name:
             continue
         (site_dir / entry.name).symlink_to(entry)
-    assert site.getsitepackages()  # (the venv's; the reader does not use them)
     return site_dir
 
 
@@ -336,6 +333,8 @@ def test_load_restores_the_fast_wcs(plain_results):
         inv_models = [m for m in step.inverse.traverse_postorder()
                       if isinstance(m, (TableInverse, PolynomialInverse))]
         assert len(inv_models) == 2
+        tables = [m for m in step.traverse_postorder() if isinstance(m, LithographicTable)]
+        assert len(tables) == 1 and tables[0].bounds_error is False  # as build_wcs made it
 
 
 def test_portable_forward_is_half_open_on_the_lines(rng):
@@ -380,6 +379,23 @@ def test_portable_solution_keeps_its_numbers_and_provenance(tmp_path):
     x, y = pixel_points(2, step=301.0)
     for a, b in zip(back(x, y), wfc3gwcs.solution_model(solution)(x, y), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_mapping_of_models_saves_in_both_forms(tmp_path):
+    models = {"one": wfc3gwcs.distortion_model("F336W", 1),
+              "two": wfc3gwcs.distortion_model("F336W", 2)}
+    x, y = pixel_points(1, step=401.0)
+    for portable in (False, True):
+        path = wfc3gwcs.save(models, tmp_path / f"m{portable}.asdf", portable=portable)
+        assert (CUSTOM_TAG in path.read_bytes()) is not portable
+        back = wfc3gwcs.load(path)
+        assert set(back) == set(models)
+        for key, model in models.items():
+            assert isinstance(back[key], FusedChain)
+            for a, b in zip(back[key](x, y), model(x, y), strict=True):
+                np.testing.assert_array_equal(a, b)
+    with pytest.raises(TypeError, match="cannot save a dict"):
+        wfc3gwcs.save({"a": models["one"], "b": 1}, tmp_path / "bad.asdf", portable=True)
 
 
 def test_default_form_is_unchanged(tmp_path):

@@ -665,8 +665,9 @@ def portable_tree(obj: Any) -> dict[str, Any]:
     its model chain, its numbers and provenance in the metadata)."""
     from .files import _key_for
 
+    key = _key_for(obj)  # refuses what save refuses, with the same message
+    key = "model" if key == "solution" else key
     converted, chains = make_portable(obj)
-    key = "model" if _key_for(obj) == "solution" else _key_for(obj)
     return {key: converted, PORTABLE_KEY: portable_metadata(obj, chains)}
 
 
