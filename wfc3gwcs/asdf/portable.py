@@ -12,8 +12,8 @@ chain of :mod:`wfc3gwcs.fast.layout` is rewritten as:
   with the released rule: the end a zone does not own (the left zone's end at an x line,
   the upper zone's start at the y line) is moved to the adjacent float
   (``numpy.nextafter``), so a point exactly on a line (a pixel centre in x) falls in
-  exactly one zone. Forward values equal the compiled kernel's to the last bits (~1e-13
-  px).
+  exactly one zone. Forward values agree with the compiled kernel's to ~1e-12 px (meta
+  frame; rounding only).
 * the polynomial step unchanged (``Identity(2) + normalised_polynomial``, standard tags).
 * step inverses made of standard models: the polynomial's is a fitted inverse polynomial
   (degree :data:`START_DEGREE`) followed by fixed-point iterations
