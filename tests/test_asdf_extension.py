@@ -10,10 +10,11 @@ import asdf.schema
 import pytest
 import yaml
 from astropy.modeling import Model
-from test_asdf_cases import leaves, model_cases, solution_cases, wcs_cases
 
 import wfc3gwcs.models
 from wfc3gwcs.asdf import extension as ext
+from wfc3gwcs.testing.assertions import leaves
+from wfc3gwcs.testing.cases import model_cases, solution_cases, wcs_cases
 
 SCHEMA_NAMES = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
 MANIFEST_SCHEMA = "asdf://asdf-format.org/core/schemas/extension_manifest-1.0.0"
@@ -147,32 +148,6 @@ def test_schema_example_validates_and_loads(tmp_path):
     assert dx == 0.0 + (12.5 - 0.0) / 50.0 * 0.03 and dy == 0.0
 
 
-def test_every_schema_file_is_packaged():
-    """Each file in the top-level schemas/ folder is served and matched by package-data."""
-    import fnmatch
-    import tomllib
-    from pathlib import Path
-
-    repo = Path(__file__).resolve().parents[1]
-    if not (repo / "pyproject.toml").is_file():
-        pytest.fail("tests must run from the source tree")
-    config = tomllib.loads((repo / "pyproject.toml").read_text())
-    globs = config["tool"]["setuptools"]["package-data"]["wfc3gwcs.asdf"]
-    files = sorted(p.relative_to(repo) for p in (repo / "schemas").rglob("*") if p.is_file())
-    assert len(files) == 4
-    for rel in files:
-        packaged = Path("schemas", *rel.parts[1:]).as_posix()
-        assert any(fnmatch.fnmatch(packaged, g) and packaged.count("/") == g.count("/")
-                   for g in globs), packaged
-    # the package path is the top-level folder in a source tree (symbolic link)
-    assert ext.schemas_root().resolve() == (repo / "schemas").resolve()
-    for rel in files:
-        uri_prefix = ext.MANIFEST_URI_PREFIX if "manifests" in rel.parts else (
-            ext.SCHEMA_URI_PREFIX)
-        content = asdf.get_config().resource_manager[uri_prefix + rel.stem]
-        assert content == (repo / rel).read_bytes()
-
-
 def test_distortion_model_is_stored_as_its_composable_chain(tmp_path):
     """Whatever class distortion_model returns (a fused fast-path chain or a plain
     CompoundModel), the file holds the standard compose tree and loads back as that class."""
@@ -212,9 +187,9 @@ def test_build_wcs_is_stored_as_a_plain_gwcs_wcs(tmp_path):
     """Whatever WCS class build_wcs returns, the file holds gwcs's own wcs tag (readable by
     gwcs alone) and loads back as that class; a hand-built WCS stays a gwcs.WCS."""
     from gwcs import WCS
-    from test_asdf_cases import small_wcs
 
     from wfc3gwcs.examples import example_wcs
+    from wfc3gwcs.testing.cases import small_wcs
 
     wcs = example_wcs("F606W", 2)
     assert isinstance(wcs, WCS)

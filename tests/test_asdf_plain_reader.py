@@ -23,11 +23,11 @@ import sys
 
 import numpy as np
 import pytest
-from test_asdf_cases import small_wcs
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_model, example_solution_with_tables
 from wfc3gwcs.models.polynomial import TERM_PARAMETERS
+from wfc3gwcs.testing.cases import small_wcs
 
 TAG = "asdf://wfc3gwcs.org/wfc3gwcs/tags/"
 

@@ -14,11 +14,11 @@ import asdf
 import asdf.tagged
 import numpy as np
 import pytest
-from test_asdf_cases import write_raw
 
 import wfc3gwcs
 from wfc3gwcs.asdf import FileFormatError
 from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
+from wfc3gwcs.testing.files import write_raw
 
 TAG = "asdf://wfc3gwcs.org/wfc3gwcs/tags/"
 

@@ -1,80 +1,23 @@
 """Round trips through real ASDF files: every model class, every bundled solution, a WCS.
 
-One helper, :func:`assert_roundtrip`, is used for every case: it writes the object with
-``wfc3gwcs.save`` to a file under ``tmp_path``, re-reads it with ``wfc3gwcs.load`` and
-checks the result evaluates bit-identically (float64) on a grid, keeps its inverse and
-its bounding box.
+One helper, :func:`wfc3gwcs.testing.assertions.assert_roundtrip`, is used for every case:
+it writes the object with ``wfc3gwcs.save`` to a file under ``tmp_path``, re-reads it with
+``wfc3gwcs.load`` and checks the result evaluates bit-identically (float64) on a grid,
+keeps its inverse and its bounding box.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from gwcs import WCS
-from test_asdf_cases import (
-    assert_bit_identical,
-    assert_same_model,
-    model_cases,
-    sample_inputs,
-    solution_cases,
-    wcs_cases,
-)
 
 import wfc3gwcs
-from wfc3gwcs.distortion import solution_model
 from wfc3gwcs.examples import example_model, example_solution_with_tables
 from wfc3gwcs.models import CorrectionInverse, LithographicTable
-from wfc3gwcs.solution import Solution
+from wfc3gwcs.testing.assertions import assert_bit_identical, assert_roundtrip
+from wfc3gwcs.testing.cases import model_cases, solution_cases, wcs_cases
 
 CASES = model_cases() + solution_cases() + wcs_cases()
-
-
-def assert_roundtrip(obj, tmp_path):
-    """Save ``obj`` to a file, load it back, check it is the same object; return it."""
-    path = wfc3gwcs.save(obj, tmp_path / "roundtrip.asdf")
-    assert path.is_file() and path.stat().st_size > 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["roundtrip.asdf"]  # no temp files
-    with path.open("rb") as f:
-        assert f.read(11) == b"#ASDF 1.0.0"
-    loaded = wfc3gwcs.load(path)
-    assert type(loaded) is type(obj)
-    if isinstance(obj, Solution):
-        assert loaded == obj
-        assert loaded.provenance == obj.provenance
-        assert loaded.table_origin == obj.table_origin
-        assert_same_model(solution_model(obj), solution_model(loaded), "solution model")
-    elif isinstance(obj, WCS):
-        assert loaded.available_frames == obj.available_frames
-        for step_e, step_a in zip(obj.pipeline, loaded.pipeline, strict=True):
-            assert step_a.frame.name == step_e.frame.name
-            assert step_a.frame.axes_names == step_e.frame.axes_names
-        assert loaded.output_frame.reference_frame == obj.output_frame.reference_frame
-        assert loaded.bounding_box.bounding_box() == obj.bounding_box.bounding_box()
-        assert_same_model(obj.forward_transform, loaded.forward_transform, "forward_transform")
-        x, y = sample_inputs(obj.forward_transform)
-        world_e, world_a = obj(x, y), loaded(x, y)
-        assert_bit_identical(world_e, world_a, "wcs(x, y)")
-        assert np.isfinite(world_e[0]).any()
-        # invert the sky images of the whole grid; if the original refuses some (at the
-        # very edge the sky round trip's rounding may put a preimage a hair off the
-        # chip), the re-read WCS must refuse identically and agree 1 px inside.
-        try:
-            pixels_e = obj.invert(*world_e)
-            sky = world_e
-        except ValueError as exc:
-            with pytest.raises(ValueError) as info:
-                loaded.invert(*world_e)
-            assert str(info.value) == str(exc)
-            (x0, x1), (y0, y1) = obj.bounding_box.bounding_box()
-            inner = (x > x0 + 1) & (x < x1 - 1) & (y > y0 + 1) & (y < y1 - 1)
-            sky = (world_e[0][inner], world_e[1][inner])
-            pixels_e = obj.invert(*sky)
-        assert_bit_identical(pixels_e, loaded.invert(*sky), "wcs.invert")
-        meta = obj.get_transform("detector", "meta")(x, y)
-        assert_bit_identical(meta, loaded.get_transform("detector", "meta")(x, y), "to meta")
-    else:
-        assert_same_model(obj, loaded)
-    return loaded
 
 
 @pytest.mark.parametrize("factory", [f for _, f in CASES], ids=[i for i, _ in CASES])

@@ -8,15 +8,27 @@ imported when a file actually uses them.
 
 from __future__ import annotations
 
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from asdf.extension import ManifestExtension
 from asdf.resource import DirectoryResourceMapping
 
+from .uris import (
+    AUTHORITY,
+    EXTENSION_URI,
+    MANIFEST_URI,
+    MANIFEST_URI_PREFIX,
+    SCHEMA_URI_PREFIX,
+    TAG_URI_PREFIX,
+)
+
 __all__ = [
     "AUTHORITY",
     "EXTENSION_URI",
     "MANIFEST_URI",
+    "MANIFEST_URI_PREFIX",
     "SCHEMA_URI_PREFIX",
     "TAG_URI_PREFIX",
     "get_extensions",
@@ -24,33 +36,26 @@ __all__ = [
     "schemas_root",
 ]
 
-#: URI authority of every wfc3gwcs resource.
-AUTHORITY: str = "wfc3gwcs.org"
-_BASE = f"asdf://{AUTHORITY}/wfc3gwcs"
-#: Prefix of tag URIs: ``TAG_URI_PREFIX + "lithographic_table-1.0.0"``.
-TAG_URI_PREFIX: str = f"{_BASE}/tags/"
-#: Prefix of schema URIs.
-SCHEMA_URI_PREFIX: str = f"{_BASE}/schemas/"
-#: Prefix of manifest URIs.
-MANIFEST_URI_PREFIX: str = f"{_BASE}/manifests/"
-#: The current manifest and extension.
-MANIFEST_URI: str = f"{MANIFEST_URI_PREFIX}wfc3gwcs-1.0.0"
-EXTENSION_URI: str = f"{_BASE}/extensions/wfc3gwcs-1.0.0"
 
-
-def schemas_root() -> Path:
+def schemas_root() -> Traversable:
     """Return the directory holding the schema files (``manifests/`` below it).
 
-    In a wheel install this is ``wfc3gwcs/asdf/schemas`` (copied from the top-level
-    ``schemas/`` folder at build time); in a source tree or editable install it is the
-    symbolic link of the same name, which points at ``schemas/``.
+    The top-level ``schemas/`` folder of the source tree is the only copy. A wheel ships it
+    as ``wfc3gwcs/asdf/schemas`` (the data package ``wfc3gwcs.asdf.schemas``, a setuptools
+    ``package-dir`` mapping in ``pyproject.toml``), found with :mod:`importlib.resources`;
+    in a source tree or an editable install the package has no such folder and the
+    ``schemas/`` folder next to it is used.
     """
-    root = Path(__file__).resolve().parent / "schemas"
-    if not (root / "manifests").is_dir():
-        raise RuntimeError(
-            f"wfc3gwcs ASDF schemas not found at {root}: the installation is incomplete"
-        )
-    return root
+    packaged = resources.files("wfc3gwcs.asdf") / "schemas"
+    if (packaged / "manifests").is_dir():
+        return packaged
+    source = Path(__file__).resolve().parents[2] / "schemas"
+    if (source / "manifests").is_dir():
+        return source
+    raise RuntimeError(
+        f"wfc3gwcs ASDF schemas not found in {packaged} nor in {source}: the installation "
+        "is incomplete"
+    )
 
 
 def get_resource_mappings() -> list[DirectoryResourceMapping]:

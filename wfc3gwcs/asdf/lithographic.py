@@ -8,7 +8,7 @@ import numpy as np
 from asdf_astropy.converters.transform.core import TransformConverterBase
 
 from ._checks import check_finite_array, check_increasing, require_keys
-from .extension import TAG_URI_PREFIX
+from .uris import TAG_URI_PREFIX
 
 __all__ = ["LithographicTableConverter", "grid_from_node", "grid_to_node"]
 

@@ -15,8 +15,8 @@ import numpy as np
 from asdf.extension import Converter
 
 from ._checks import check_finite_array, require_keys
-from .extension import TAG_URI_PREFIX
 from .fused import plain
+from .uris import TAG_URI_PREFIX
 
 __all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points"]
 

@@ -1,124 +1,49 @@
-"""Shared cases and helpers of the ASDF tests (test_asdf_*.py); holds no tests itself."""
+"""Assertions of the tests: bit-identical outputs, same models, ASDF round trips.
+
+:func:`assert_roundtrip` writes an object with :func:`wfc3gwcs.save` to a real file and
+re-reads it with :func:`wfc3gwcs.load`; :func:`assert_same_model` compares two models
+(class, structure, names, bounding box, settings, then forward and inverse outputs
+bit-identical on a grid from :func:`sample_inputs`, in the model's own pixel convention).
+Needs ``pytest`` (the ``test`` extra).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-import astropy.units as u
 import numpy as np
 import pytest
-import yaml
-from asdf import yamlutil
-from astropy.coordinates import ICRS
 from astropy.modeling import CompoundModel, Model
-from astropy.modeling.models import (
-    Identity,
-    Pix2Sky_TAN,
-    RotateNative2Celestial,
-    Scale,
-    Shift,
-)
+from astropy.modeling.models import Identity
 from gwcs import WCS
-from gwcs import coordinate_frames as cf
 
 import wfc3gwcs
-import wfc3gwcs.examples
-from wfc3gwcs.conventions import PLATE_SCALE_MAS
-from wfc3gwcs.distortion import correction_model
-from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
-from wfc3gwcs.models import CorrectionInverse, LithographicGrid, LithographicTable
+from wfc3gwcs.distortion import solution_model
+from wfc3gwcs.models import CorrectionInverse, LithographicTable
 from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
 from wfc3gwcs.models.polynomial import normalised_polynomial
+from wfc3gwcs.solution import Solution
+
+__all__ = [
+    "assert_bit_identical",
+    "assert_roundtrip",
+    "assert_same_model",
+    "has_inverse",
+    "leaves",
+    "sample_inputs",
+    "user_bbox",
+]
 
 
-def small_wcs(filter: str = "F606W", chip: int = 1, tables: bool = True) -> WCS:
-    """detector (astropy pixels) -> meta (paper convention) -> tangent plane -> ICRS."""
-    scale = PLATE_SCALE_MAS / 3.6e6  # degrees per meta pixel
-    tangent = ((Shift(-2048.0) & Shift(-1224.0)) | (Scale(scale) & Scale(scale))
-               | Pix2Sky_TAN() | RotateNative2Celestial(150.1, 2.2, 180.0))
-    detector = cf.Frame2D(name="detector", axes_names=("x", "y"), unit=(u.pix, u.pix))
-    meta = cf.Frame2D(name="meta", axes_names=("X", "Y"), unit=(u.pix, u.pix))
-    world = cf.CelestialFrame(reference_frame=ICRS(), name="world", unit=(u.deg, u.deg))
-    return WCS([(detector, example_model(filter, chip, tables)), (meta, tangent),
-                (world, None)])
-
-
-def bare_inverse() -> CorrectionInverse:
-    """A CorrectionInverse on its own, with non-default settings."""
-    sol = example_solution_with_tables("F814W", 2, seed=3)
-    table = LithographicTable(sol.table_x, sol.table_y, chip=2, bounds_error=False,
-                              fill_value=-99.0, name="t2")
-    return CorrectionInverse(sol.a, sol.b, table, tolerance=1e-9, max_iterations=17,
-                             bounds_error=False, fill_value=-1.5, name="bare_inverse")
-
-
-def custom_grid_table() -> LithographicTable:
-    """A table on a non-standard grid (3 x-zones, 2 y-zones), with a bounding box."""
-    grid = LithographicGrid(x_edges=np.array([0.0, 100.0, 250.5, 400.0]),
-                            x_cells=np.array([1, 3, 2]),
-                            y_edges=np.array([0.0, 60.0, 200.0]), y_cells=np.array([2, 4]))
-    rng = np.random.default_rng(7)
-    model = LithographicTable(rng.normal(size=grid.shape), rng.normal(size=grid.shape),
-                              grid=grid, name="custom")
-    model.bounding_box = ((0.0, 200.0), (0.0, 400.0))  # ((y), (x)) in astropy's order
-    return model
-
-
-def model_cases():
-    """(id, factory) of every model object of the round-trip test."""
-    cases = [
-        ("table-chip1", lambda: example_table(1)),
-        ("table-chip2-fill", lambda: LithographicTable(
-            example_table(2).table_x, example_table(2).table_y, chip=2, bounds_error=False,
-            fill_value=0.25, name="t")),
-        ("table-zero", lambda: LithographicTable(chip=1)),
-        ("table-custom-grid", custom_grid_table),
-        ("inverse-in-chain", lambda: correction_model(
-            example_solution_with_tables("F606W", 2)).inverse),
-        ("inverse-bare", bare_inverse),
-        ("chain-tables-chip1", lambda: example_model("F606W", 1, tables=True)),
-        ("chain-tables-chip2", lambda: example_model("F606W", 2, tables=True)),
-    ]
-    for f in wfc3gwcs.FILTERS:
-        for c in wfc3gwcs.CHIPS:
-            cases.append((f"model-{f}-chip{c}", lambda f=f, c=c: wfc3gwcs.distortion_model(f, c)))
-    return cases
-
-
-def solution_cases():
-    cases = []
-    for f in wfc3gwcs.FILTERS:
-        for c in wfc3gwcs.CHIPS:
-            cases.append((f"solution-{f}-chip{c}",
-                          lambda f=f, c=c: wfc3gwcs.bundled_solution(f, c)))
-    cases.append(("solution-fitted-chip1", lambda: example_solution_with_tables("F606W", 1)))
-    cases.append(("solution-imported-chip2", lambda: example_solution_with_tables(
-        "F850LP", 2, seed=5).replace(table_origin="imported",
-                                     provenance={"source": "test", "n": 3})))
-    return cases
-
-
-def wcs_cases():
-    cases = [("wcs-F606W-chip1", lambda: small_wcs("F606W", 1)),
-             ("wcs-F336W-chip2", lambda: small_wcs("F336W", 2, tables=False))]
-    # The package's own WCS builder (wfc3gwcs.build_wcs, via examples.example_wcs).
-    example_wcs = getattr(wfc3gwcs.examples, "example_wcs", None)
-    if hasattr(wfc3gwcs, "build_wcs") and example_wcs is not None:
-        cases += [("build_wcs-F606W-chip1", lambda: example_wcs("F606W", 1)),
-                  ("build_wcs-F814W-chip2", lambda: example_wcs("F814W", 2))]
-    return cases
-
-
-# --- sample points -------------------------------------------------------------------
-
-
-def _grid(xr, yr, nx=47, ny=29, extra_x=(), extra_y=()):
+def _grid(xr: Any, yr: Any, nx: int = 47, ny: int = 29, extra_x: Any = (),
+          extra_y: Any = ()) -> list[np.ndarray]:
     xs = np.unique(np.concatenate([np.linspace(*xr, nx), np.asarray(extra_x, float)]))
     ys = np.unique(np.concatenate([np.linspace(*yr, ny), np.asarray(extra_y, float)]))
     return np.meshgrid(xs, ys)
 
 
-def _within(values, lo: float, hi: float) -> np.ndarray:
+def _within(values: Any, lo: float, hi: float) -> np.ndarray:
     values = np.asarray(values, dtype=float)
     return values[(values >= lo) & (values <= hi)]
 
@@ -156,6 +81,7 @@ def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.nda
 
 
 def has_inverse(model: Model) -> bool:
+    """Whether ``model`` has an inverse (analytic or user-set)."""
     try:
         model.inverse  # noqa: B018
     except NotImplementedError:
@@ -163,12 +89,15 @@ def has_inverse(model: Model) -> bool:
     return True
 
 
-def user_bbox(model: Model):
+def user_bbox(model: Model) -> Any:
+    """The bounding box the user set on ``model`` (F order, gwcs's), or None."""
     bbox = model._user_bounding_box
     return None if bbox is None else model.bounding_box.bounding_box(order="F")
 
 
-def assert_bit_identical(expected, actual, what: str) -> None:
+def assert_bit_identical(expected: Any, actual: Any, what: str) -> None:
+    """Assert two outputs (an array or a tuple of arrays) are float64, of the same shape and
+    equal bit for bit (NaN where NaN); ``what`` names the output in the message."""
     expected = expected if isinstance(expected, tuple) else (expected,)
     actual = actual if isinstance(actual, tuple) else (actual,)
     assert len(expected) == len(actual), what
@@ -181,6 +110,7 @@ def assert_bit_identical(expected, actual, what: str) -> None:
 
 
 def leaves(model: Model) -> list[Model]:
+    """The non-compound sub-models of ``model`` in post-order (``[model]`` for a leaf)."""
     if not isinstance(model, CompoundModel):
         return [model]
     return [m for m in model.traverse_postorder() if not isinstance(m, CompoundModel)]
@@ -223,12 +153,50 @@ def assert_same_model(expected: Model, actual: Model, where: str = "model") -> N
         assert_bit_identical(inverse_e, actual.inverse(*images), f"{where} inverse")
 
 
-# --- writing invalid files (for the rejection tests) ---------------------------------
-
-
-def write_raw(path: Path, tagged_tree) -> Path:
-    """Write a tagged tree as an ASDF file without any validation (inline arrays only)."""
-    text = yaml.dump(tagged_tree, Dumper=yamlutil.AsdfDumper, explicit_start=True,
-                     explicit_end=True, version=(1, 1))
-    path.write_text("#ASDF 1.0.0\n#ASDF_STANDARD 1.6.0\n" + text)
-    return path
+def assert_roundtrip(obj: Any, directory: Path) -> Any:
+    """Save ``obj`` to a file in the empty ``directory``, load it back, check it is the same
+    object (and that no other file was left behind); return the loaded object."""
+    path = wfc3gwcs.save(obj, Path(directory) / "roundtrip.asdf")
+    assert path.is_file() and path.stat().st_size > 0
+    assert sorted(p.name for p in Path(directory).iterdir()) == ["roundtrip.asdf"]  # no temp files
+    with path.open("rb") as f:
+        assert f.read(11) == b"#ASDF 1.0.0"
+    loaded = wfc3gwcs.load(path)
+    assert type(loaded) is type(obj)
+    if isinstance(obj, Solution):
+        assert loaded == obj
+        assert loaded.provenance == obj.provenance
+        assert loaded.table_origin == obj.table_origin
+        assert_same_model(solution_model(obj), solution_model(loaded), "solution model")
+    elif isinstance(obj, WCS):
+        assert loaded.available_frames == obj.available_frames
+        for step_e, step_a in zip(obj.pipeline, loaded.pipeline, strict=True):
+            assert step_a.frame.name == step_e.frame.name
+            assert step_a.frame.axes_names == step_e.frame.axes_names
+        assert loaded.output_frame.reference_frame == obj.output_frame.reference_frame
+        assert loaded.bounding_box.bounding_box() == obj.bounding_box.bounding_box()
+        assert_same_model(obj.forward_transform, loaded.forward_transform, "forward_transform")
+        x, y = sample_inputs(obj.forward_transform)
+        world_e, world_a = obj(x, y), loaded(x, y)
+        assert_bit_identical(world_e, world_a, "wcs(x, y)")
+        assert np.isfinite(world_e[0]).any()
+        # invert the sky images of the whole grid; if the original refuses some (at the
+        # very edge the sky round trip's rounding may put a preimage a hair off the
+        # chip), the re-read WCS must refuse identically and agree 1 px inside.
+        try:
+            pixels_e = obj.invert(*world_e)
+            sky = world_e
+        except ValueError as exc:
+            with pytest.raises(ValueError) as info:
+                loaded.invert(*world_e)
+            assert str(info.value) == str(exc)
+            (x0, x1), (y0, y1) = obj.bounding_box.bounding_box()
+            inner = (x > x0 + 1) & (x < x1 - 1) & (y > y0 + 1) & (y < y1 - 1)
+            sky = (world_e[0][inner], world_e[1][inner])
+            pixels_e = obj.invert(*sky)
+        assert_bit_identical(pixels_e, loaded.invert(*sky), "wcs.invert")
+        meta = obj.get_transform("detector", "meta")(x, y)
+        assert_bit_identical(meta, loaded.get_transform("detector", "meta")(x, y), "to meta")
+    else:
+        assert_same_model(obj, loaded)
+    return loaded
