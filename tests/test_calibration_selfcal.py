@@ -6,6 +6,7 @@ measurements per table cell) runs in well under a minute on 2 cores.
 
 import dataclasses
 
+import distributed
 import numpy as np
 import pytest
 from astropy.table import vstack
@@ -220,7 +221,6 @@ def test_schedulers_agree(tiny):
         sync = self_calibrate(tiny.catalogs, scheduler="sync", **kw)
     with pytest.warns(ConvergenceWarning):
         threads = self_calibrate(tiny.catalogs, scheduler="threads", **kw)
-    distributed = pytest.importorskip("distributed")
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,
                             dashboard_address=None) as client, \
             pytest.warns(ConvergenceWarning):

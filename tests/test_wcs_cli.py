@@ -12,9 +12,9 @@ import numpy as np
 from astropy.io import fits
 
 import wfc3gwcs
-from wfc3gwcs.wcs import wcs_from_exposure
+from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
 
-DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
+DATA = Path(bundled_exposure_path())  # the package's copy, the only one
 
 
 def _run(*args, cwd=None):

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from astropy.io import fits
 
+import wfc3gwcs.wcs as wcs_module
 from wfc3gwcs.conventions import PLATE_SCALE_MAS
 from wfc3gwcs.wcs import (
     HeaderError,
@@ -20,7 +21,7 @@ from wfc3gwcs.wcs import (
     wcs_from_fits,
 )
 
-DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
+DATA = Path(bundled_exposure_path())  # the package's copy, the only one
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +34,8 @@ def _copy() -> fits.HDUList:
         return fits.HDUList([hdu.copy() for hdu in h])
 
 
-def test_bundled_file_is_ibc301qrq_f606w_and_matches_tests_copy():
-    assert Path(bundled_exposure_path()).read_bytes() == DATA.read_bytes()
+def test_bundled_file_is_ibc301qrq_f606w():
+    assert DATA.is_file() and DATA.parent == Path(wcs_module.__file__).parent / "data"
     with fits.open(DATA) as h:
         assert h[0].header["FILENAME"].strip() == "ibc301qrq_flt.fits"
         assert h[0].header["FILTER"].strip() == "F606W"
