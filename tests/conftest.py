@@ -1,4 +1,10 @@
-"""Shared fixtures."""
+"""Shared fixtures, and the ``docs`` marker of the slow documentation checks.
+
+``python -m pytest`` runs everything (the README's test command). The documentation build
+(``tests/test_docs.py``) and the tutorial notebooks (``docs/tutorials/*.ipynb``, collected
+by nbmake) carry the ``docs`` marker, so ``.ci/run`` runs them as a step of their own:
+``python -m pytest -m "not docs"`` then ``python -m pytest -m docs``.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,13 @@ import numpy as np
 import pytest
 
 import wfc3gwcs
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark the notebooks ``docs`` (nbmake items have no module to hold a marker)."""
+    for item in items:
+        if item.path.suffix == ".ipynb":
+            item.add_marker(pytest.mark.docs)
 
 
 @pytest.fixture(params=[(f, c) for f in wfc3gwcs.FILTERS for c in (1, 2)],

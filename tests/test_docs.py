@@ -7,10 +7,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 TUTORIALS = ("attach_wcs", "two_epoch_astrometry", "asdf_sharing")
 
 
+@pytest.mark.docs
 def test_sphinx_build_is_warning_free(tmp_path):
     """Full HTML build, warnings are errors; notebooks are not executed here (nbmake runs
     them as tests), but the concepts figures are drawn from the package."""
@@ -71,3 +74,23 @@ def test_api_page_covers_the_public_api():
     api = (DOCS / "api.md").read_text()
     missing = [n for n in wfc3gwcs.__all__ if n != "__version__" and f"wfc3gwcs.{n}" not in api]
     assert not missing, f"public names not in docs/api.md: {missing}"
+
+
+def test_docs_marker_selects_the_build_and_the_notebooks():
+    """``-m docs`` picks exactly the docs build and the three notebooks, ``-m "not docs"``
+    none of them: the two steps of ``.ci/run`` together run what ``python -m pytest`` runs."""
+    def collect(expr: str) -> set[str]:
+        proc = subprocess.run(
+            [sys.executable, "-m", "pytest", "--collect-only", "-q", "-m", expr, "-p",
+             "no:cacheprovider", "tests/test_docs.py", "docs/tutorials"],
+            capture_output=True, text=True, timeout=300, cwd=DOCS.parent)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        return {line for line in proc.stdout.splitlines() if "::" in line or ".ipynb" in line}
+
+    docs, rest = collect("docs"), collect("not docs")
+    assert docs == {"tests/test_docs.py::test_sphinx_build_is_warning_free",
+                    *(f"docs/tutorials/{t}.ipynb::{t}.ipynb" for t in TUTORIALS)}, docs
+    assert rest and not rest & docs
+    assert "tests/test_docs.py::test_api_page_covers_the_public_api" in rest
+    ci = (DOCS.parent / ".ci" / "run").read_text()
+    assert 'python -m pytest -m "not docs"' in ci and "python -m pytest -m docs" in ci
