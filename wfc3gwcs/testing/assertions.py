@@ -36,11 +36,12 @@ __all__ = [
 ]
 
 
-def _grid(xr: Any, yr: Any, nx: int = 47, ny: int = 29, extra_x: Any = (),
-          extra_y: Any = ()) -> list[np.ndarray]:
+def _grid(xr: tuple[float, float], yr: tuple[float, float], nx: int = 47, ny: int = 29,
+          extra_x: Any = (), extra_y: Any = ()) -> tuple[np.ndarray, np.ndarray]:
     xs = np.unique(np.concatenate([np.linspace(*xr, nx), np.asarray(extra_x, float)]))
     ys = np.unique(np.concatenate([np.linspace(*yr, ny), np.asarray(extra_y, float)]))
-    return np.meshgrid(xs, ys)
+    x, y = np.meshgrid(xs, ys)
+    return x, y
 
 
 def _within(values: Any, lo: float, hi: float) -> np.ndarray:
@@ -58,6 +59,8 @@ def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.nda
     is on the chip. ``margin`` (pixels) shrinks the domain on every side.
     """
     x_lines, y_lines = np.array(X_LINES), np.array(list(Y_LINE.values()))
+    domain: Any
+    extra: tuple[Any, ...]
     if isinstance(model, LithographicTable):
         domain = model.grid.domain
         extra = ([*model.grid.x_nodes, *model.grid.x_edges],
@@ -73,9 +76,9 @@ def sample_inputs(model: Model, margin: float = 0.0) -> tuple[np.ndarray, np.nda
     (x0, x1), (y0, y1) = domain
     domain = ((x0 + margin, x1 - margin), (y0 + margin, y1 - margin))
     extra = tuple(_within(e, lo, hi) for e, (lo, hi) in zip(extra, domain, strict=True))
-    x, y = _grid(*domain, extra_x=extra[0], extra_y=extra[1])
+    x, y = _grid(domain[0], domain[1], extra_x=extra[0], extra_y=extra[1])
     if isinstance(model, CorrectionInverse):
-        forward = Identity(2) + normalised_polynomial(model.a, model.b) + model.table
+        forward = Identity(2) + normalised_polynomial(list(model.a), list(model.b)) + model.table
         return forward(x, y)
     return x, y
 

@@ -10,6 +10,7 @@ full ``detector -> meta -> world`` gwcs WCS without a FITS header.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import astropy.units as u
@@ -90,7 +91,7 @@ def model_cases() -> list[Case]:
     ]
     for f in wfc3gwcs.FILTERS:
         for c in wfc3gwcs.CHIPS:
-            cases.append((f"model-{f}-chip{c}", lambda f=f, c=c: wfc3gwcs.distortion_model(f, c)))
+            cases.append((f"model-{f}-chip{c}", partial(wfc3gwcs.distortion_model, f, c)))
     return cases
 
 
@@ -99,8 +100,7 @@ def solution_cases() -> list[Case]:
     cases: list[Case] = []
     for f in wfc3gwcs.FILTERS:
         for c in wfc3gwcs.CHIPS:
-            cases.append((f"solution-{f}-chip{c}",
-                          lambda f=f, c=c: wfc3gwcs.bundled_solution(f, c)))
+            cases.append((f"solution-{f}-chip{c}", partial(wfc3gwcs.bundled_solution, f, c)))
     cases.append(("solution-fitted-chip1", lambda: example_solution_with_tables("F606W", 1)))
     cases.append(("solution-imported-chip2", lambda: example_solution_with_tables(
         "F850LP", 2, seed=5).replace(table_origin="imported",
