@@ -26,7 +26,7 @@ from .transforms import tangent_to_world
 
 __all__ = ["PointingFit", "fit_pointing", "mean_direction"]
 
-log = logging.getLogger("wfc3gwcs.wcs")
+log = logging.getLogger(__name__)
 
 _MAX_PASSES = 20
 _CONVERGED_ARCSEC = 1e-9

@@ -46,7 +46,7 @@ __all__ = [
     "wcs_from_fits",
 ]
 
-log = logging.getLogger("wfc3gwcs.wcs")
+log = logging.getLogger(__name__)
 
 #: Default step, in pixels, of the grid over each chip used to fit the pointing.
 FIT_STEP: int = 64
