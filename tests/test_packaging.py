@@ -21,7 +21,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 #: Folders of the tree whose every file the sdist must carry (the tests' own inputs).
-SDIST_FOLDERS = ("schemas", "tests", "docs")
+SDIST_FOLDERS = ("schemas", "tests", "docs", ".ci")
 SKIPPED_PARTS = {"__pycache__", "_build", ".ipynb_checkpoints", ".pytest_cache", ".hypothesis"}
 
 
@@ -122,3 +122,30 @@ def test_sdist_carries_what_its_tests_need(dists):
         assert files, folder
         missing = [p.as_posix() for p in files if p.as_posix() not in names]
         assert not missing, missing
+
+
+def test_minimum_constraints_pin_the_declared_lower_bounds():
+    """.ci/minimum-constraints.txt pins each core dependency at exactly the lower bound
+    pyproject.toml declares, so the minimum-versions step of .ci/run tests what is
+    promised."""
+    import tomllib
+
+    from packaging.requirements import Requirement
+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())
+    declared = {}
+    for line in config["project"]["dependencies"]:
+        req = Requirement(line)
+        (spec,) = req.specifier  # one lower bound each
+        assert spec.operator == ">=", line
+        declared[req.name.lower()] = spec.version
+    pinned = {}
+    for line in (REPO / ".ci" / "minimum-constraints.txt").read_text().splitlines():
+        line = line.split("#")[0].strip()
+        if line:
+            req = Requirement(line)
+            (spec,) = req.specifier
+            assert spec.operator == "==", line
+            pinned[req.name.lower()] = spec.version
+    assert pinned == declared
+    assert "-c .ci/minimum-constraints.txt" in (REPO / ".ci" / "run").read_text()
