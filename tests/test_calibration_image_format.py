@@ -7,14 +7,14 @@ import pytest
 from astropy.io import fits
 
 import wfc3gwcs
-from wfc3gwcs.models import LithographicGrid
-from wfc3gwcs.models.polynomial import poly_basis
 from wfc3gwcs.calibration import truth_solutions
 from wfc3gwcs.calibration.image_format import (
     export_gc_images,
     gc_image_name,
     import_gc_images,
 )
+from wfc3gwcs.models import LithographicGrid
+from wfc3gwcs.models.polynomial import poly_basis
 
 FULL_CHIP_FLOAT64 = 4096 * 2051 * 8
 

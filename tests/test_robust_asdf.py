@@ -10,12 +10,12 @@ import struct
 import numpy as np
 import pytest
 from asdf import constants
-from test_asdf_cases import write_raw
 from test_asdf_rejection import find_tagged, raw_tree, table_node
 
 import wfc3gwcs
 from wfc3gwcs.asdf import FileFormatError
 from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
+from wfc3gwcs.testing.files import write_raw
 
 TAG = "asdf://wfc3gwcs.org/wfc3gwcs/tags/"
 BLOCK_FIELDS = struct.Struct(">I4sQQQ16s")

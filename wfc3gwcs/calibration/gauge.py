@@ -60,7 +60,6 @@ from ..solution import Solution
 from .correction import Correction, evaluate_correction
 
 __all__ = [
-    "remove_table_mean",
     "compare_corrections",
     "conformal_gauge",
     "evaluate_correction",
@@ -68,6 +67,7 @@ __all__ = [
     "fit_similarity_grid",
     "normalise_gauge",
     "refit_polynomial",
+    "remove_table_mean",
     "table_projection",
 ]
 

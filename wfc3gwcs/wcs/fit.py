@@ -28,7 +28,7 @@ from .transforms import tangent_to_world
 __all__ = ["MAX_FIT_RMS_PX", "MAX_SCALE_OFFSET", "PointingFit", "PointingFitError",
            "PointingFitWarning", "check_pointing_fit", "fit_pointing", "mean_direction"]
 
-log = logging.getLogger("wfc3gwcs.wcs")
+log = logging.getLogger(__name__)
 
 #: Largest accepted rms residual (pixels) of a pointing fit to a header's own WCS, over
 #: all points and over each chip. The real headers fit at 0.02-0.03 px (what remains is
