@@ -16,8 +16,9 @@ from astropy.wcs import WCS
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_solution_with_tables
+from wfc3gwcs.wcs.fits import bundled_exposure_path
 
-DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
+DATA = Path(bundled_exposure_path())  # the package's copy, the only one
 
 
 def _run(*args, cwd=None):

@@ -14,7 +14,7 @@ import wfc3gwcs
 
 #: Modules of the lead's issue-10 rewrite that still name their logger by hand (issue 14,
 #: item 6); they are checked to log under the package at least.
-PENDING = {"wfc3gwcs.calibration.selfcal", "wfc3gwcs.calibration.executor"}
+PENDING: set[str] = set()  # modules not yet logging under their own name
 
 
 def module_loggers() -> dict[str, list[logging.Logger]]:

@@ -105,7 +105,7 @@ print(json.dumps({"package": wfc3gwcs.__file__, "root": str(ext.schemas_root()),
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert Path(out["package"]).is_relative_to(site)
     assert Path(out["root"]) == site / "wfc3gwcs" / "asdf" / "schemas"
-    manifest = REPO / "schemas" / "manifests" / "wfc3gwcs-1.0.0.yaml"
+    manifest = REPO / "schemas" / "manifests" / "wfc3gwcs-1.1.0.yaml"
     assert out["manifest"] == manifest.read_text()
     assert out["schemas"] == {p.stem: (REPO / p).read_text() for p in schemas}
     assert out["same"] is True

@@ -21,9 +21,10 @@ from astropy.wcs import WCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_solution_with_tables
 from wfc3gwcs.wcs import wcs_from_exposure
+from wfc3gwcs.wcs.fits import bundled_exposure_path
 from wfc3gwcs.wcs.lookup import lithographic_lines
 
-DATA = Path(__file__).parent / "data" / "2chipC.fits.gz"
+DATA = Path(bundled_exposure_path())  # the package's copy, the only one
 RMS_TARGET, MAX_TARGET, MARGIN = 0.002, 0.01, 1.0
 
 

@@ -29,7 +29,7 @@ from typing import BinaryIO
 
 __all__ = ["atomic_write", "remove_stale_parts"]
 
-log = logging.getLogger("wfc3gwcs")
+log = logging.getLogger(__name__)
 
 #: ``errno`` values of ``os.link`` meaning "this filesystem has no hard links".
 _NO_HARD_LINKS = frozenset(

@@ -13,7 +13,7 @@ from typing import Any
 
 __all__ = ["Mapper", "make_mapper"]
 
-log = logging.getLogger("wfc3gwcs.calibration")
+log = logging.getLogger(__name__)
 
 Mapper = Callable[[Callable[..., Any], Sequence[tuple]], list]
 

@@ -15,6 +15,8 @@ a fused inverse obtained from a forward chain keeps reading that chain's paramet
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from astropy.modeling import CompoundModel
 
@@ -117,7 +119,8 @@ class FusedChain(CompoundModel):
         layout = forward_layout(self) if kind == "distortion" else inverse_layout(self)
         if layout is None:
             raise ValueError(f"not a {kind} chain of wfc3gwcs.fast.layout: {self!r}")
-        self.layout = layout
+        #: ForwardLayout (kind "distortion") or InverseLayout ("distortion_inverse").
+        self.layout: Any = layout
         self._forward = None  # for an inverse derived from a forward chain
         self._values = None
         self._q_cache = None
@@ -178,6 +181,7 @@ class FusedChain(CompoundModel):
     def _inverse_vectors(self) -> tuple[np.ndarray, np.ndarray]:
         if self.kind == "distortion" or self._forward is not None:
             forward = self if self.kind == "distortion" else self._forward
+            assert forward is not None
             p = forward.forward_params()
             cached = forward._inverse_cache
             if cached is None or cached[0] is not p:

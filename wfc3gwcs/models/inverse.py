@@ -129,7 +129,11 @@ class PolynomialInverse(_StepInverse):
     @property
     def parts(self) -> PolynomialParts:
         """The forward polynomial's leaf models."""
-        return polynomial_parts(self.polynomial)
+        parts = polynomial_parts(self.polynomial)
+        if parts is None:  # its structure was changed after construction
+            raise TypeError("the forward polynomial no longer has the structure of"
+                            " normalised_polynomial")
+        return parts
 
     @property
     def inverse(self) -> Model:

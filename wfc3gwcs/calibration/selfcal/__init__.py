@@ -66,7 +66,7 @@ __all__ = [
     "self_calibrate",
 ]
 
-log = logging.getLogger("wfc3gwcs.calibration")
+log = logging.getLogger(__name__)
 
 
 def self_calibrate(

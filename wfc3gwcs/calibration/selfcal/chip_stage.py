@@ -52,7 +52,7 @@ from .result import IterationDiagnostics
 __all__ = ["ChipStage", "ChipStageResult", "cell_mean_matrix", "correction_change",
            "grid_points"]
 
-log = logging.getLogger("wfc3gwcs.calibration")
+log = logging.getLogger(__name__)
 
 
 def grid_points(step: int = 64):

@@ -25,7 +25,7 @@ from .result import IterationDiagnostics
 
 __all__ = ["LinearStage", "reference_scale"]
 
-log = logging.getLogger("wfc3gwcs.calibration")
+log = logging.getLogger(__name__)
 
 
 class LinearStage:
