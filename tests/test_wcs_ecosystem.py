@@ -127,7 +127,7 @@ def test_sip_export_of_a_wcs_read_back_from_asdf(tmp_path):
     w = build_wcs("F606W", 1, POINTING, solution=sol)
     path = wfc3gwcs.save(w, tmp_path / "w.asdf")
     loaded = wfc3gwcs.load(path)
-    assert not hasattr(loaded, "wfc3gwcs_meta")
+    del loaded.wfc3gwcs_meta  # restored by load; to_fits_sip must not need it
     header, max_px = to_fits_sip(loaded)
     assert max_px < 1e-5 and header["SIPDNERR"] == max_px
 

@@ -6,6 +6,11 @@ A file holds one object under a key of the ASDF tree that says what it is:
 * ``wcs``: a :class:`gwcs.wcs.WCS` (gwcs's own tag, as gwcs and jwst write it);
 * ``model``: any ``astropy.modeling`` model, e.g. :func:`wfc3gwcs.distortion_model`.
 
+Next to a WCS (or a mapping of WCSs), the key ``wfc3gwcs_meta`` holds each WCS's
+``wcs.wfc3gwcs_meta`` as plain YAML (filter, chip, shape, LTV, pointing, pointing fit,
+solution provenance, alignment record), a dict for one WCS or ``{label: dict}`` for a
+mapping; :func:`load` puts it back on the loaded WCS(s).
+
 Writes are atomic (:func:`wfc3gwcs._atomic.atomic_write`): the file is written to a
 temporary file in the target's directory, fsynced and moved into place, so a failure never
 leaves a partial file behind, neither at the target nor as a temporary (the temporary files
@@ -33,10 +38,13 @@ from asdf.tagged import Tagged
 from .._atomic import atomic_write
 from .extension import TAG_URI_PREFIX
 
-__all__ = ["KEYS", "FileFormatError", "load", "save"]
+__all__ = ["KEYS", "META_KEY", "FileFormatError", "load", "save", "wcs_metadata"]
 
 #: Tree keys, one per kind of object, in the order :func:`load` looks for them.
 KEYS: tuple[str, ...] = ("solution", "wcs", "model")
+
+#: Tree key of the WCSs' ``wfc3gwcs_meta`` (plain metadata next to the object).
+META_KEY: str = "wfc3gwcs_meta"
 
 
 class FileFormatError(ValueError):
@@ -107,9 +115,52 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
         tree = portable_tree(obj)
     else:
         tree = {_key_for(obj): obj}
+    meta = wcs_metadata(obj)
+    if meta is not None:
+        tree[META_KEY] = meta
     return atomic_write(path, lambda stream: asdf.AsdfFile(tree).write_to(stream),
                         overwrite=overwrite,
                         hint="pass overwrite=True (command line: --overwrite)")
+
+
+def wcs_metadata(obj: Any) -> dict[str, Any] | None:
+    """The ``wfc3gwcs_meta`` of a WCS (or ``{label: ...}`` of a mapping of WCSs) as plain
+    YAML values, what :func:`save` writes under :data:`META_KEY`; None if there is none."""
+    from gwcs import WCS
+
+    from .portable import _plain_meta
+
+    if isinstance(obj, WCS):
+        meta = getattr(obj, META_KEY, None)
+        return None if meta is None else _plain_meta(meta)
+    if isinstance(obj, dict):
+        found = {str(k): _plain_meta(getattr(v, META_KEY)) for k, v in obj.items()
+                 if isinstance(v, WCS) and getattr(v, META_KEY, None) is not None}
+        return found or None
+    return None
+
+
+def _put_metadata(obj: Any, meta: Any, path: Path) -> Any:
+    """Set the ``wfc3gwcs_meta`` read from the file on the loaded WCS(s) of ``obj``."""
+    from gwcs import WCS
+
+    if meta is None:
+        return obj
+    where = f"{path}: {META_KEY}"
+    if not isinstance(meta, dict):
+        raise FileFormatError(f"{where} must be a mapping, got {type(meta).__name__}")
+    if isinstance(obj, WCS):
+        setattr(obj, META_KEY, meta)
+        return obj
+    if not isinstance(obj, dict):
+        raise FileFormatError(f"{where} is only for WCSs; the file holds a"
+                              f" {type(obj).__name__}")
+    for label, value in meta.items():
+        if not isinstance(obj.get(label), WCS) or not isinstance(value, dict):
+            raise FileFormatError(f"{where}: entry {label!r} is not a mapping for one of the"
+                                  f" file's WCSs {sorted(obj)}")
+        setattr(obj[label], META_KEY, value)
+    return obj
 
 
 def _unknown_tags(node: Any, found: list[str]) -> list[str]:
@@ -226,7 +277,8 @@ def load(path: str | os.PathLike[str]) -> Any:
     Solution, gwcs.WCS or astropy.modeling.Model
         The object, with its arrays loaded into memory (the file is closed). A key may
         also hold a mapping or list of such objects (``wfc3gwcs attach`` writes
-        ``wcs: {"SCI,1": ..., "SCI,2": ...}``); it is returned as such.
+        ``wcs: {"SCI,1": ..., "SCI,2": ...}``); it is returned as such. A WCS gets its
+        ``wfc3gwcs_meta`` back from the file's ``wfc3gwcs_meta`` key, if any.
     """
     path = Path(path)
     if not path.is_file():
@@ -282,7 +334,7 @@ def load(path: str | os.PathLike[str]) -> Any:
     check_inverse_tables(tree[keys[0]], path)
     from .portable import restore_exact  # a portable file's exact models (no-op otherwise)
 
-    return _restore(restore_exact(tree[keys[0]]))
+    return _put_metadata(_restore(restore_exact(tree[keys[0]])), tree.get(META_KEY), path)
 
 
 def _conversion_error(path: Path, caught: list[warnings.WarningMessage],

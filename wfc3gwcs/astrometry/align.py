@@ -35,7 +35,8 @@ import numpy as np
 from astropy.coordinates import SkyCoord
 from gwcs import WCS
 
-__all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "align", "tangent_coordinates"]
+__all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "align", "alignment_record",
+           "tangent_coordinates"]
 
 #: The fit models and their parameter names (the basic, linear parameters).
 FIT_MODELS: dict[str, tuple[str, ...]] = {
@@ -232,6 +233,23 @@ def _derived_uncertainties(fit: str, p: np.ndarray, cov: np.ndarray) -> dict[str
     return {n: float(math.sqrt(max(v, 0.0))) for n, v in zip(names, var, strict=True)}
 
 
+def alignment_record(result: AlignmentFit, reference_name: str | None, *,
+                     method: str = "align", **extra: Any) -> dict[str, Any]:
+    """The alignment record a corrected WCS carries in ``wcs.wfc3gwcs_meta["alignment"]``.
+
+    :meth:`AlignmentFit.as_dict` (what was fitted, rms, n, parameters...) plus ``date``
+    (UTC, ISO 8601, when the fit was made), ``reference`` (the reference catalog's name,
+    or None) and ``method`` (``"align"`` or ``"align_exposures"``), and ``extra``.
+    """
+    from datetime import UTC, datetime
+
+    record = result.as_dict()
+    record.update(date=datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+                  reference=None if reference_name is None else str(reference_name),
+                  method=method, **extra)
+    return record
+
+
 def _corrected_copy(wcs: WCS, matrix: np.ndarray, shift: np.ndarray, report: dict) -> WCS:
     new = copy.deepcopy(wcs)
     conformal = new.get_transform("meta", "tangent")["conformal"]
@@ -248,7 +266,8 @@ def _corrected_copy(wcs: WCS, matrix: np.ndarray, shift: np.ndarray, report: dic
 
 def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: float = 3.0,
           maxiter: int = 10, min_stars: int | None = None,
-          clip_floor_mas: float = CLIP_FLOOR_MAS) -> tuple[WCS | list[WCS], AlignmentFit]:
+          clip_floor_mas: float = CLIP_FLOOR_MAS, reference_name: str | None = None
+          ) -> tuple[WCS | list[WCS], AlignmentFit]:
     """Refit the tangent-plane correction of one exposure to matched reference positions.
 
     Parameters
@@ -280,13 +299,18 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     clip_floor_mas : float
         Residuals within this many mas of the median are never clipped (default 0.01 mas,
         far below any measurement error).
+    reference_name : str, optional
+        Name of the reference catalog (e.g. ``"Gaia DR3"``), recorded in the alignment
+        record; default the ``name`` in ``radec``'s ``info.meta`` if it has one, else None.
 
     Returns
     -------
     (corrected, AlignmentFit)
         ``corrected`` is a new WCS (or a list, if a sequence or an ExposureWCS was given,
         in the order of the fitted chips), the input
-        untouched; its ``wfc3gwcs_meta["alignment"]`` holds :meth:`AlignmentFit.as_dict`.
+        untouched; its ``wfc3gwcs_meta["alignment"]`` holds :func:`alignment_record`
+        (:meth:`AlignmentFit.as_dict` plus the date and the reference's name), which
+        :func:`wfc3gwcs.save` writes and :func:`wfc3gwcs.load` restores.
         Its ``wfc3gwcs_meta["pointing"]`` still describes the pointing before the correction.
 
     Raises
@@ -414,7 +438,10 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         rms_px=rms_arcsec / float(nominal), n_used=n_used, n_rejected=n_in - n_used,
         n_input=n_in, used=used, residuals_mas=residuals, iterations=iterations,
     )
-    report = result.as_dict()
+    if reference_name is None:
+        meta = getattr(getattr(radec, "info", None), "meta", None)
+        reference_name = meta.get("name") if isinstance(meta, dict) else None
+    report = alignment_record(result, reference_name)
     corrected = [_corrected_copy(w, m, d, report) for w in wcss]
     for w, (x, y, ra, dec) in zip(corrected, inputs, strict=True):
         xr, yr = w.invert(ra, dec)

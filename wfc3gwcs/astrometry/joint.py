@@ -203,6 +203,12 @@ def _apply_like(wcs, result: AlignmentFit):
     return _corrected_copy(wcs, result.matrix, result.shift, result.as_dict())
 
 
+def _with_alignment(wcs, record: dict):
+    """``wcs`` (a corrected copy, not an input) with ``record`` as its alignment record."""
+    wcs.wfc3gwcs_meta = {**(getattr(wcs, "wfc3gwcs_meta", None) or {}), "alignment": record}
+    return wcs
+
+
 def _mean_catalog(skies: list[dict], max_separation) -> SkyCoord:
     """Mean positions of the stars of several exposures (matched one-to-one in turn)."""
     ra_all, dec_all, n_all = None, None, None
@@ -234,7 +240,8 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
                     reference: SkyCoord | Table | None = None, *, fit: str = "rscale",
                     epochs: Sequence[Any] | None = None, reference_epoch: Any = 2016.0,
                     sigma: float = 3.0, search_radius: u.Quantity = 2.0 * u.arcsec,
-                    max_separation: u.Quantity = 0.05 * u.arcsec, passes: int = 2
+                    max_separation: u.Quantity = 0.05 * u.arcsec, passes: int = 2,
+                    reference_name: str | None = None
                     ) -> tuple[list[Any], list[ExposureAlignment]]:
     """Align several exposures to each other and, if given, to a reference catalog.
 
@@ -265,13 +272,20 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
     passes : int
         Match-and-fit passes (the first with the offset search; each later one re-matches
         through the corrected WCSs).
+    reference_name : str, optional
+        Name of the reference catalog, recorded in each corrected WCS's alignment record
+        (default: ``reference.meta["name"]`` of a Table that has one; without a reference,
+        the record names the exposure the others were aligned to).
 
     Returns
     -------
     (aligned, reports)
         ``aligned``: one corrected exposure per input, of the same kind (ExposureWCS with
         new ``wcs``, or dict); the inputs are untouched. ``reports``: one
-        :class:`ExposureAlignment` per exposure.
+        :class:`ExposureAlignment` per exposure. Each corrected WCS's
+        ``wfc3gwcs_meta["alignment"]`` is the whole correction relative to its input
+        (all passes composed; see :func:`~wfc3gwcs.astrometry.align.alignment_record`),
+        written by :func:`wfc3gwcs.save`; the held-fixed exposure is returned as given.
     """
     exposures = list(exposures)
     catalogs = list(catalogs)
@@ -313,6 +327,18 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
             wcss[i], step, counts[i] = _match_and_fit(
                 wcss[i], stars[i], ref, fit, sigma, radius, max_separation)
             fits_[i] = _compose(fits_[i], step)
+    from .align import alignment_record
+
+    if reference_name is None:
+        meta = getattr(reference, "meta", None)
+        reference_name = (meta.get("name") if isinstance(meta, Mapping) else None) if (
+            reference is not None) else f"relative to {names[0]}"
+    for i, result in enumerate(fits_):
+        if result is None:
+            continue
+        record = alignment_record(result, reference_name, method="align_exposures",
+                                  passes=passes, matched=counts[i])
+        wcss[i] = {lab: _with_alignment(w, record) for lab, w in wcss[i].items()}
     aligned = []
     for e, w in zip(exposures, wcss, strict=True):
         if isinstance(getattr(e, "wcs", None), dict):

@@ -22,6 +22,7 @@ import asdf
 
 from .. import __version__
 from .._atomic import atomic_write
+from ..asdf.files import META_KEY, wcs_metadata
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
 from ._many import add_solution_argument, exit_code, images, load_solution, run_many, stem
 
@@ -107,6 +108,7 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
     }
     if solution is not None:
         tree["solution_used"] = {str(c): s for c, s in solution.items()}
+    tree[META_KEY] = wcs_metadata(exposure.wcs)
     if getattr(args, "portable", False):
         from ..asdf import portable
 

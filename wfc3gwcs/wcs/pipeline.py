@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..conventions import CHIP_SHAPE_XY
-from ..solution import Solution, normalize_chip, normalize_filter
+from ..solution import Solution, bundled_solution, normalize_chip, normalize_filter
 from .fastwcs import FastWCS
 from .frames import detector_frame, meta_frame, tangent_frame, world_frame
 from .pointing import Pointing
@@ -15,7 +17,48 @@ from .transforms import (
     tangent_to_world,
 )
 
-__all__ = ["build_wcs"]
+__all__ = ["build_wcs", "solution_record"]
+
+#: ``solution_record(...)["origin"]``: where the distortion numbers of a WCS come from.
+ORIGINS: tuple[str, ...] = ("bundled released", "bundled paper", "fitted", "imported", "user")
+
+
+def solution_record(solution: Solution | None, filter: str, chip: int) -> dict[str, Any]:
+    """Return the provenance of the solution a WCS uses, as plain values.
+
+    Parameters
+    ----------
+    solution : Solution or None
+        The solution given to :func:`build_wcs` (None: the bundled released one).
+    filter, chip : str, int
+        The WCS's filter and paper chip (used when ``solution`` is None).
+
+    Returns
+    -------
+    dict
+        ``origin``: one of :data:`ORIGINS` (``"bundled released"``/``"bundled paper"``
+        when the numbers equal a bundled solution's, whatever their provenance says;
+        ``"fitted"``/``"imported"`` from the table origin; ``"user"`` otherwise);
+        ``table_origin``; ``bibcode`` (the solution's own, else the paper's, whose form
+        the numbers are evaluated in); ``filter``, ``chip``; ``provenance`` (the
+        solution's free-form provenance).
+    """
+    from ..asdf.solution import BIBCODE
+
+    if solution is None:
+        solution = bundled_solution(filter, chip)
+    origin = "user"
+    for source in ("released", "paper"):
+        if solution == bundled_solution(solution.filter, solution.chip, source=source):
+            origin = f"bundled {source}"
+            break
+    else:
+        if solution.table_origin in ("fitted", "imported"):
+            origin = solution.table_origin
+    provenance = dict(solution.provenance)
+    return {"origin": origin, "table_origin": solution.table_origin,
+            "bibcode": str(provenance.get("bibcode", BIBCODE)), "filter": solution.filter,
+            "chip": solution.chip, "provenance": provenance}
 
 
 def build_wcs(filter: str, chip: int, pointing: Pointing, *,
@@ -48,8 +91,10 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
         ``tangent`` (arcsec) -> ``world`` (ICRS). ``bounding_box`` and ``pixel_shape`` are
         the image; outside it both outputs are NaN in both directions. Every step has an
         analytic or exact inverse, so ``world_to_pixel`` never uses
-        ``WCS.numerical_inverse``. ``wcs.wfc3gwcs_meta`` (a plain dict, not written to ASDF)
-        records filter, chip, shape, LTV and the pointing; note that ``wcs.meta`` is gwcs's
+        ``WCS.numerical_inverse``. ``wcs.wfc3gwcs_meta`` (a plain dict, written next to
+        the WCS by :func:`wfc3gwcs.save` and put back by :func:`wfc3gwcs.load`) records
+        filter, chip, shape, LTV, the pointing and the solution's provenance
+        (``"solution"``: :func:`solution_record`); note that ``wcs.meta`` is gwcs's
         attribute access to the ``meta`` *frame*.
 
     Examples
@@ -76,5 +121,6 @@ def build_wcs(filter: str, chip: int, pointing: Pointing, *,
     wcs.bounding_box = image_bounding_box(shape)
     wcs.pixel_shape = (shape[1], shape[0])
     wcs.wfc3gwcs_meta = {"filter": filter, "chip": chip, "shape": list(shape),
-                         "ltv": list(ltv), "pointing": pointing.as_dict()}
+                         "ltv": list(ltv), "pointing": pointing.as_dict(),
+                         "solution": solution_record(solution, filter, chip)}
     return wcs
