@@ -35,7 +35,8 @@ import numpy as np
 from astropy.coordinates import SkyCoord
 from gwcs import WCS
 
-__all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "align", "alignment_record",
+__all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "ChipWCSs", "align",
+           "alignment_record",
            "tangent_coordinates"]
 
 #: The fit models and their parameter names (the basic, linear parameters).
@@ -132,6 +133,21 @@ class AlignmentFit:
         for name, value in self.parameters.items():
             lines.append(f"  {name:>14s} = {value:+.6g} +/- {self.uncertainties[name]:.2g}")
         return "\n".join(lines)
+
+
+class ChipWCSs(dict):
+    """What :func:`align` returns for an ExposureWCS or a mapping: ``{label: corrected
+    gwcs.WCS}`` in the order of the fitted chips. Indexing it by position (the list
+    :func:`align` returned for these inputs before) raises a ``TypeError`` naming the
+    labels; ``list(result.values())`` is the old list."""
+
+    def __getitem__(self, key):
+        if isinstance(key, int | slice) and not isinstance(key, bool):
+            raise TypeError(
+                f"align returns a mapping keyed by chip label for an ExposureWCS or a"
+                f" mapping of WCSs: use result[label] with a label in {list(self)}, or"
+                f" list(result.values())[{key!r}] for the former list")
+        return super().__getitem__(key)
 
 
 def tangent_coordinates(wcs: WCS, x, y) -> tuple[np.ndarray, np.ndarray]:
@@ -267,18 +283,18 @@ def _corrected_copy(wcs: WCS, matrix: np.ndarray, shift: np.ndarray, report: dic
 def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: float = 3.0,
           maxiter: int = 10, min_stars: int | None = None,
           clip_floor_mas: float = CLIP_FLOOR_MAS, reference_name: str | None = None
-          ) -> tuple[WCS | list[WCS], AlignmentFit]:
+          ) -> tuple[WCS | list[WCS] | ChipWCSs, AlignmentFit]:
     """Refit the tangent-plane correction of one exposure to matched reference positions.
 
     Parameters
     ----------
-    wcs : gwcs.WCS, sequence of gwcs.WCS or ExposureWCS
+    wcs : gwcs.WCS, sequence of gwcs.WCS, ExposureWCS or mapping {label: gwcs.WCS}
         The WCS of one chip, or the WCSs of the chips of one exposure (built by
         :func:`wfc3gwcs.build_wcs` with one :class:`~wfc3gwcs.Pointing`, or the
-        :class:`~wfc3gwcs.wcs.ExposureWCS` of :func:`wfc3gwcs.wcs_from_exposure`, whose
-        chips are then taken in its order, or only those named if ``xy`` and ``radec``
-        are dicts keyed by label such as ``"SCI,1"``); they must share one tangent plane
-        and are fitted jointly with one correction.
+        :class:`~wfc3gwcs.wcs.ExposureWCS` of :func:`wfc3gwcs.wcs_from_exposure` or its
+        ``.wcs`` mapping, whose chips are then taken in its order, or only those named if
+        ``xy`` and ``radec`` are dicts keyed by label such as ``"SCI,1"``); they must
+        share one tangent plane and are fitted jointly with one correction.
     xy : (x, y) or (N, 2) array, or a sequence of those (one per WCS)
         Measured star positions in the image pixels of each WCS, **astropy convention**
         (centre of the first pixel at 0; a subarray's own pixels).
@@ -306,9 +322,10 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     Returns
     -------
     (corrected, AlignmentFit)
-        ``corrected`` is a new WCS (or a list, if a sequence or an ExposureWCS was given,
-        in the order of the fitted chips), the input
-        untouched; its ``wfc3gwcs_meta["alignment"]`` holds :func:`alignment_record`
+        ``corrected`` is a new WCS for one WCS, a list for a sequence, and a mapping
+        ``{label: WCS}`` (:class:`ChipWCSs`, e.g. ``{"SCI,1": ..., "SCI,2": ...}``, the
+        fitted chips only) for an ExposureWCS or a mapping; the input untouched. Its
+        ``wfc3gwcs_meta["alignment"]`` holds :func:`alignment_record`
         (:meth:`AlignmentFit.as_dict` plus the date and the reference's name), which
         :func:`wfc3gwcs.save` writes and :func:`wfc3gwcs.load` restores.
         Its ``wfc3gwcs_meta["pointing"]`` still describes the pointing before the correction.
@@ -321,8 +338,11 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     """
     if fit not in FIT_MODELS:
         raise ValueError(f"fit must be one of {tuple(FIT_MODELS)}, got {fit!r}")
+    labels = None
     if isinstance(getattr(wcs, "wcs", None), dict):  # an ExposureWCS: {label: WCS}
-        labels = list(wcs.wcs)
+        wcs = wcs.wcs
+    if isinstance(wcs, dict):
+        labels = list(wcs)
         if isinstance(xy, dict) or isinstance(radec, dict):
             if not (isinstance(xy, dict) and isinstance(radec, dict)
                     and set(xy) <= set(labels) and set(xy) == set(radec)):
@@ -330,7 +350,7 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
                                  f" {labels}")
             labels = [lab for lab in labels if lab in xy]
             xy, radec = [xy[lab] for lab in labels], [radec[lab] for lab in labels]
-        wcs = [wcs.wcs[lab] for lab in labels]
+        wcs = [wcs[lab] for lab in labels]
     single = isinstance(wcs, WCS)
     wcss = [wcs] if single else list(wcs)
     if not wcss:
@@ -446,4 +466,6 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     for w, (x, y, ra, dec) in zip(corrected, inputs, strict=True):
         xr, yr = w.invert(ra, dec)
         result.residuals_px.append((np.asarray(xr) - x, np.asarray(yr) - y))
+    if labels is not None:
+        return ChipWCSs(zip(labels, corrected, strict=True)), result
     return (corrected[0] if single else corrected), result
