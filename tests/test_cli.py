@@ -93,3 +93,13 @@ def test_correct_errors_are_clear(tmp_path, star_table):
 def test_version():
     proc = run("--version")
     assert proc.returncode == 0 and proc.stdout.startswith("wfc3gwcs ")
+
+
+def test_errors_name_the_flag_not_the_python_keyword(tmp_path):
+    # a second export without --overwrite: the message names the flag
+    out = tmp_path / "solutions"
+    assert run("export", "--filter", "F606W", "--chip", "1", "-o", str(out),
+               cwd=tmp_path).returncode == 0
+    proc = run("export", "--filter", "F606W", "--chip", "1", "-o", str(out), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "--overwrite" in proc.stderr and "overwrite=True" not in proc.stderr

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..wcs.batch import BatchResult, expand_inputs, run_batch
+from . import cli_wording
 
 FITS_SUFFIXES: tuple[str, ...] = (".fits.gz", ".fits", ".fit", ".fz")
 
@@ -54,7 +55,8 @@ def run_many(command: str, func, paths: list[Path], progress: bool | None) -> Ba
     """Run ``func`` on each image; print each failure; return the results."""
     results = run_batch(func, paths, progress=progress, what=f"wfc3gwcs {command}")
     for r in results.failed:
-        print(f"wfc3gwcs {command}: {r.source}: error: {r.error}", file=sys.stderr)
+        message = cli_wording(str(r.error), command)
+        print(f"wfc3gwcs {command}: {r.source}: error: {message}", file=sys.stderr)
     if len(results) > 1:
         print(f"wfc3gwcs {command}: {results.summary().splitlines()[0]}")
     return results
