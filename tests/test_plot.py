@@ -120,6 +120,8 @@ def test_pointing_residuals_on_the_bundled_header():
         assert 0 < x.min() and x.max() < 4096 and chip in (1, 2)
     fig = plotting.plot_pointing_residuals(step=256)
     assert "rms" in fig.axes[0].get_title(loc="right")
+    title = fig._suptitle.get_text()  # issue 12: names the image, the filter and the grid
+    assert "2chipC.fits.gz" in title and "F606W" in title and "256-px grid" in title
 
 
 def test_alignment_residuals_figure(rng):

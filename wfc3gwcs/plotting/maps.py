@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -383,8 +384,16 @@ def plot_pointing_residuals(path_or_hdulist=None, *, step: int = 128,
     -------
     matplotlib.figure.Figure
     """
-    res = pointing_residuals(path_or_hdulist, step=step, exposure=exposure)
+    from ..wcs.fits import bundled_exposure_path, wcs_from_exposure
+
+    source = bundled_exposure_path() if path_or_hdulist is None else path_or_hdulist
+    if exposure is None:
+        exposure = wcs_from_exposure(source)
+    res = pointing_residuals(source, step=step, exposure=exposure)
     by_chip = sorted(res.items(), key=lambda kv: -kv[1][4])
+    name = exposure.source or (Path(source).name if isinstance(source, (str, Path))
+                               else "HDUList")
+    filters = sorted({c.filter for c in exposure.chips.values()})
     vmax = max(float(np.nanmax(np.hypot(v[2], v[3]))) for v in res.values())
     if magnification is None:
         magnification = _nice(step / vmax) if vmax > 0 else 1.0
@@ -397,7 +406,8 @@ def plot_pointing_residuals(path_or_hdulist=None, *, step: int = 128,
         _chip_axes(ax, chip)
         ax.set_title(f"{_CHIP_NAMES[chip]}: rms {np.sqrt(np.nanmean(r**2)):.4f} px, max"
                      f" {np.nanmax(r):.4f} px", fontsize=9, loc="right")
-    fig.suptitle(f"header WCS minus wfc3gwcs (image pixels), arrows x {magnification:g}",
+    fig.suptitle(f"{Path(str(name)).name} ({', '.join(filters)}): header WCS minus wfc3gwcs"
+                 f" on a {step}-px grid of image pixels, arrows x {magnification:g}",
                  fontsize=10)
     return fig
 
