@@ -233,3 +233,22 @@ def test_example_model_with_tables_differs_by_table_size():
     d = np.hypot(*(np.array(tabled(x, y)) - np.array(bare(x, y))))
     reach = np.hypot(np.abs(sol.table_x).max(), np.abs(sol.table_y).max())
     assert 0 < d.max() < 1.05 * reach
+
+
+def test_masked_inputs_give_masked_outputs_never_numbers():
+    # Issue 11: a masked point must never become a number (it was evaluated before).
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    x = np.ma.array([100.0, 200.0, 300.0], mask=[0, 1, 0])
+    y = np.ma.array([100.0, 5000.0, 300.0], mask=[0, 1, 0])  # masked point off the chip
+    X, Y = model(x, y)
+    assert np.ma.isMaskedArray(X) and X.mask.tolist() == [False, True, False]
+    assert X[0] == model(100.0, 100.0)[0] and Y[2] == model(300.0, 300.0)[1]
+    xi, _ = model.inverse(X, Y)
+    assert xi.mask.tolist() == [False, True, False]
+    assert xi[0] == pytest.approx(100.0, abs=1e-9)
+    # the look-up table model alone masks them too (astropy's compound arithmetic keeps
+    # the first operand's data under a mask, so the unfused chain is not mask-safe: the
+    # fused chain that distortion_model returns is)
+    table = wfc3gwcs.LithographicTable(chip=1)
+    dx, dy = table(x + 0.5, y + 0.5)
+    assert dx.mask.tolist() == [False, True, False] and np.isnan(np.ma.getdata(dx)[1])

@@ -54,6 +54,18 @@ LineZone = Literal["upper", "lower"]
 LINE_ZONES: tuple[str, ...] = ("upper", "lower")
 
 
+def masked_points(*arrays) -> np.ndarray | None:
+    """The broadcast mask of the numpy masked arrays among ``arrays``, or None if none is."""
+    masks = [np.ma.getmaskarray(a) for a in arrays if np.ma.isMaskedArray(a)]
+    if not masks:
+        return None
+    shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
+    out = np.zeros(shape, dtype=bool)
+    for m in masks:
+        out |= np.broadcast_to(m, shape)
+    return out
+
+
 def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
     nodes = []
     last = len(cells) - 1
@@ -263,7 +275,12 @@ class LithographicTable(Model):
             return ~((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
 
     def evaluate(self, x, y):
-        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        mask = masked_points(x, y)
+        x, y = np.broadcast_arrays(np.ma.getdata(x).astype(float),
+                                   np.ma.getdata(y).astype(float))
+        if mask is not None:  # masked in -> masked out; masked points are not evaluated
+            (x0, _), (y0, _) = self.grid.domain  # a point inside, not evaluated for real
+            x, y = np.where(mask, x0, x), np.where(mask, y0, y)
         bad = self.outside(x, y)
         if bad.any() and self.bounds_error:
             i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
@@ -278,6 +295,9 @@ class LithographicTable(Model):
         if bad.any():
             vx = np.where(bad, self.fill_value, vx)
             vy = np.where(bad, self.fill_value, vy)
+        if mask is not None:  # NaN under the mask too: a later step may drop the mask
+            vx, vy = np.where(mask, np.nan, vx), np.where(mask, np.nan, vy)
+            return np.ma.array(vx, mask=mask), np.ma.array(vy, mask=mask.copy())
         return vx, vy
 
     def __repr__(self) -> str:
