@@ -250,5 +250,5 @@ def test_masked_inputs_give_masked_outputs_never_numbers():
     # the first operand's data under a mask, so the unfused chain is not mask-safe: the
     # fused chain that distortion_model returns is)
     table = wfc3gwcs.LithographicTable(chip=1)
-    dx, dy = table(x + 0.5, y + 0.5)
-    assert dx.mask.tolist() == [False, True, False] and np.isnan(np.ma.getdata(dx)[1])
+    for d in table(x + 0.5, y + 0.5):
+        assert d.mask.tolist() == [False, True, False] and np.isnan(np.ma.getdata(d)[1])
