@@ -124,6 +124,44 @@ def test_fast_wcs_outside_image_is_nan_in_both():
         full(999.0, 510.0)[0], abs=1e-12)
 
 
+@pytest.mark.parametrize("with_bounding_box", [False, True])
+def test_subarray_invert_is_nan_off_the_image_as_gwcs(with_bounding_box):
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    full = example_wcs()
+    # full-chip pixels: on the image, just off each edge, far off it, off the chip, NaN
+    x = np.array([1050.0, 1000.2, 999.2, 1199.3, 1199.7, 1100.0, 1100.0, 10.0, 4095.0, 50.0])
+    y = np.array([550.0, 500.2, 550.0, 550.0, 550.0, 499.2, 600.2, 10.0, 2050.0, 3000.0])
+    ra, dec = full(x, y, with_bounding_box=False)
+    ra, dec = np.append(ra, np.nan), np.append(dec, 10.0)
+    xi, yi = w.invert(ra, dec, with_bounding_box=with_bounding_box)
+    xg, yg = WCS.invert(w, ra, dec, with_bounding_box=with_bounding_box)
+    np.testing.assert_array_equal(np.isnan(xi), np.isnan(xg))
+    np.testing.assert_array_equal(np.isnan(yi), np.isnan(yg))
+    on = np.isfinite(xi)
+    assert on.tolist() == [True, True, False, True] + [False] * 7
+    assert np.abs(xi[on] - xg[on]).max() < 1e-7 and np.abs(yi[on] - yg[on]).max() < 1e-7
+    assert np.abs(xi[on] - (x[on[:-1]] - 1000.0)).max() < 1e-6
+    if not with_bounding_box:  # gwcs uses no fill value without the bounding box
+        xf, yf = w.invert(ra, dec, with_bounding_box=False, fill_value=-7.0)
+        np.testing.assert_array_equal(np.isnan(xf), ~on)
+        np.testing.assert_array_equal(np.isnan(yf), ~on)
+        back = w(np.array([-5.0, 50.0]), np.array([10.0, -3000.0]), with_bounding_box=False,
+                 fill_value=-7.0)
+        np.testing.assert_array_equal(np.isnan(back[0]), [False, True])
+
+
+def test_replaced_step_inverse_is_what_invert_uses():
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    ra, dec = example_wcs()(np.array([1050.0, 990.0]), np.array([550.0, 550.0]))
+    step = w.pipeline[0].transform
+    assert np.isnan(w.invert(ra, dec, with_bounding_box=False)[0][1])
+    step.inverse = step.inverse.left  # no image mask: off-image pixels come back
+    xi, yi = w.invert(ra, dec, with_bounding_box=False)
+    xg, yg = WCS.invert(w, ra, dec, with_bounding_box=False)
+    assert np.abs(xi - xg).max() < 1e-7 and np.abs(yi - yg).max() < 1e-7
+    assert xi[1] == pytest.approx(-10.0, abs=1e-6)
+
+
 def test_world_to_pixel_near_the_pole():
     # gwcs's own invert filters by the footprint's RA/Dec range, which fails when the
     # pole is on the image; the fused inverse needs no such filter.

@@ -15,7 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 from astropy.modeling import CompoundModel
-from astropy.modeling.models import AffineTransformation2D, Pix2Sky_TAN, Scale, Shift
+from astropy.modeling.models import (
+    AffineTransformation2D,
+    Mapping,
+    Pix2Sky_TAN,
+    Scale,
+    Shift,
+    Tabular2D,
+)
 from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
@@ -47,6 +54,49 @@ def _pair_of(model, cls):
     raise KeyError(f"expected {cls.__name__} & {cls.__name__}")
 
 
+def _mask_box(model) -> np.ndarray:
+    """The box ``(x_lo, x_hi, y_lo, y_hi)`` (image pixels, astropy convention, edges
+    included) of an :func:`~wfc3gwcs.wcs.transforms.image_mask`, recognised by structure:
+    ``Mapping((0, 1, 0, 1)) | (Mapping((0,)) + T) & (Mapping((1,)) + T)`` with ``T`` a
+    zero ``Tabular2D`` on a 2 x 2 grid, NaN outside; ``KeyError`` for anything else."""
+    if not (isinstance(model, CompoundModel) and model.op == "|"
+            and isinstance(model.left, Mapping) and model.left.mapping == (0, 1, 0, 1)
+            and isinstance(model.right, CompoundModel) and model.right.op == "&"):
+        raise KeyError("not an image mask")
+    box = np.array([-np.inf, np.inf, -np.inf, np.inf])
+    for axis, part in enumerate((model.right.left, model.right.right)):
+        if not (isinstance(part, CompoundModel) and part.op == "+"
+                and isinstance(part.left, Mapping) and part.left.mapping == (axis,)
+                and isinstance(part.right, Tabular2D)):
+            raise KeyError("not an image mask")
+        tab = part.right
+        px, py = (np.asarray(a, dtype=float) for a in tab.points)
+        if (px.shape != (2,) or py.shape != (2,) or tab.bounds_error
+                or not np.isnan(tab.fill_value)
+                or not np.array_equal(np.asarray(tab.lookup_table), np.zeros((2, 2)))):
+            raise KeyError("not an image mask")
+        box = np.array([max(box[0], px[0]), min(box[1], px[1]),
+                        max(box[2], py[0]), min(box[3], py[1])])
+    return box
+
+
+def _inverse_mask(t1) -> np.ndarray | None:
+    """The image-mask box ending the user inverse of ``detector -> meta``
+    (``distortion inverse | Shift & Shift | image_mask``, what
+    :func:`~wfc3gwcs.wcs.transforms.detector_to_meta` makes), None without a user inverse;
+    ``KeyError`` for a user inverse of another shape (gwcs then evaluates it)."""
+    inv = getattr(t1, "_user_inverse", None)
+    if inv is None:
+        return None
+    if not (isinstance(inv, CompoundModel) and inv.op == "|"
+            and isinstance(inv.left, CompoundModel) and inv.left.op == "|"
+            and isinstance(inv.left.left, FusedChain)
+            and inv.left.left.kind == "distortion_inverse"):
+        raise KeyError("detector -> meta has an inverse of another shape")
+    _pair_of(inv.left.right, Shift)
+    return _mask_box(inv.right)
+
+
 class _Plan:
     """Where the kernel parameters live in one WCS's step transforms (found by structure:
     the pipeline of :func:`~wfc3gwcs.build_wcs`, any names)."""
@@ -61,6 +111,7 @@ class _Plan:
             self.ltv = ParameterValues(_parameter_objects(_pair_of(t1.left, Shift)))
         else:
             raise KeyError("detector -> meta is not a fused distortion chain")
+        self.mask = None if self.ltv is None else _inverse_mask(t1)
         if dist.kind != "distortion":
             raise KeyError("detector -> meta is not a forward distortion chain")
         self.dist = dist
@@ -122,7 +173,11 @@ class FastWCS(WCS):
 
     Inputs and outputs are those of gwcs: detector pixels 0-based (centre of the image's
     first pixel at 0), world ICRS degrees. Outside the bounding box (with
-    ``with_bounding_box=True``, the default) both outputs are ``fill_value``.
+    ``with_bounding_box=True``, the default) both outputs are ``fill_value``. With
+    ``with_bounding_box=False``, as in gwcs's own evaluation of the same steps,
+    ``fill_value`` is not used: points off the chip, and in ``invert`` sky positions whose
+    pixel is off the image (the image mask ending the ``detector -> meta`` inverse), are
+    NaN in both outputs.
     """
 
     def _fast_plan(self) -> _Plan | None:
@@ -131,7 +186,9 @@ class FastWCS(WCS):
             steps = tuple(step.transform for step in self._pipeline[:-1])
         except AttributeError:
             return None
-        key = tuple(map(id, steps))
+        # the user inverse of the first step holds the image mask (assigning one keeps the
+        # step's identity, so it is part of the key)
+        key = (*map(id, steps), id(getattr(steps[0], "_user_inverse", None)))
         cached = getattr(self, "_fast_cache", None)
         if cached is not None and cached[0] == key:
             return cached[1]
@@ -175,9 +232,11 @@ class FastWCS(WCS):
         g, tx, ty, use_table = plan.dist.table_arrays()[:4]
         box, use_box = self._box(with_bounding_box)
         mode = kernels.FORWARD_SKY | (kernels.USE_BOX if use_box else 0)
+        # as gwcs: ``fill_value`` only outside the bounding box; off the chip NaN
+        fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
         kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-                    (out_a, out_d), (float(fill_value),), jac=_NO_JAC)
+                    (out_a, out_d), (fill,), jac=_NO_JAC)
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
@@ -192,13 +251,23 @@ class FastWCS(WCS):
         q, p, tol, max_iter, tinv, s = plan.inverse()
         g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
+        fill = float(fill_value) if use_box else np.nan
+        if plan.mask is not None:
+            # the image mask of the step's inverse: preimages off the image are NaN, as in
+            # gwcs's own evaluation (with a bounding box, the two boxes' intersection)
+            box, use_box = _intersection(box, plan.mask), True
         mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
         kernels.run(kernels.inverse, (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box,
                                          mode),
                     (a, d), (out_x, out_y),
-                    (float(fill_value), tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+                    (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return _shaped(out_x, out_y, shape)
+
+
+def _intersection(box: np.ndarray, other: np.ndarray) -> np.ndarray:
+    return np.array([max(box[0], other[0]), min(box[1], other[1]),
+                     max(box[2], other[2]), min(box[3], other[3])])
 
 
 def _flat(args):
