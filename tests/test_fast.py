@@ -4,6 +4,8 @@ import astropy.units as u
 import numpy as np
 import pytest
 from astropy.coordinates import SkyCoord
+from astropy.modeling.models import Shift
+from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
 import wfc3gwcs
@@ -222,3 +224,55 @@ def test_inverse_follows_forward_edits(fused, rng):
     xi, yi = inverse_before(X, Y)
     if fused:
         assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+
+
+def test_one_point_caches_see_edits_of_every_step():
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    sky = w(50.0, 40.0)
+    t1, t2, t3 = (w.get_transform(a, b) for a, b in
+                  [("detector", "meta"), ("meta", "tangent"), ("tangent", "world")])
+    shift = next(m for m in t1.left if isinstance(m, Shift))
+    rot = next(m for m in t3 if isinstance(m, RotateNative2Celestial))
+    dist = t1.right
+    edits = [(t2[0], "offset", 3.0), (rot, "lon", 2e-5), (dist["poly_x"], "c2_0", 0.02),
+             (shift, "offset", 0.5)]
+    for model, name, delta in edits:
+        before = w(50.0, 40.0), w.invert(*sky)
+        setattr(model, name, getattr(model, name).value + delta)
+        after = w(50.0, 40.0), w.invert(*sky)
+        assert np.isfinite([*after[0], *after[1]]).all(), name
+        assert after[0] != before[0] and after[1] != before[1], name
+        assert after[0] == pytest.approx(WCS.__call__(w, 50.0, 40.0), abs=1e-10)
+        assert w.invert(*after[0]) == pytest.approx((50.0, 40.0), abs=1e-7)
+        if model is not shift:  # the step's user inverse holds a copy of the LTV shift
+            assert after[1] == pytest.approx(WCS.invert(w, *sky), abs=1e-7)
+
+
+@pytest.mark.parametrize("pixels", [(100.0, 200.0), (np.array([1.0, 4000.0, -3.0]),
+                                                     np.array([2.0, 2000.0, 5.0]))])
+def test_pixel_to_world_and_back_as_the_generic_high_level_api(pixels):
+    w = example_wcs()
+    fast = w.pixel_to_world(*pixels)
+    generic = WCS.pixel_to_world(w, *pixels)  # astropy's mixin: values, then SkyCoord
+    assert isinstance(fast, SkyCoord) and fast.is_equivalent_frame(generic)
+    assert fast.shape == generic.shape and type(fast.data) is type(generic.data)
+    np.testing.assert_array_equal(fast.ra.deg, generic.ra.deg)
+    np.testing.assert_array_equal(fast.dec.deg, generic.dec.deg)
+    back = w.world_to_pixel(fast)
+    np.testing.assert_array_equal(back, WCS.world_to_pixel(w, fast))
+    assert type(back[0]) is type(WCS.world_to_pixel(w, fast)[0])
+    finite = np.isfinite(np.atleast_1d(back[0]))
+    assert finite.any()
+    assert np.abs(np.atleast_1d(back[0])[finite] - np.atleast_1d(pixels[0])[finite]).max() < 1e-6
+
+
+def test_world_to_pixel_of_other_frames_and_representations():
+    w = example_wcs()
+    icrs = w.pixel_to_world(np.array([100.0, 3000.0]), np.array([200.0, 1500.0]))
+    others = [icrs.transform_to("fk5"), icrs.transform_to("galactic"),
+              SkyCoord(icrs.ra, icrs.dec, distance=[1, 2] * u.kpc),
+              SkyCoord(icrs.cartesian, frame="icrs", representation_type="cartesian")]
+    for coord in others:
+        xy = w.world_to_pixel(coord)
+        np.testing.assert_array_equal(xy, WCS.world_to_pixel(w, coord))
+        np.testing.assert_allclose(xy, ([100.0, 3000.0], [200.0, 1500.0]), atol=1e-6)

@@ -15,6 +15,8 @@ a fused inverse obtained from a forward chain keeps reading that chain's paramet
 
 from __future__ import annotations
 
+from operator import getitem, is_
+
 import numpy as np
 from astropy.modeling import CompoundModel
 
@@ -28,7 +30,8 @@ from .pieces import (
     table_arrays,
 )
 
-__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "unfuse"]
+__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "run_kernel",
+           "unfuse"]
 
 #: Chains with a kernel: the distortion chain and its inverse.
 KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
@@ -64,10 +67,10 @@ def _values(objs) -> list[float]:
     return out
 
 
-def _stored(p):
-    """The array a ``Parameter`` stores its value in (replaced on every assignment)."""
-    d = p.__dict__
-    return d["_value"] if "_value" in d else d["_internal_value"]
+def _slot(p) -> tuple[dict, str]:
+    """Where a ``Parameter`` stores its value: ``(its __dict__, key)``; astropy replaces
+    the array there on every assignment (``_internal_value`` when it has a setter)."""
+    return p.__dict__, ("_value" if p._setter is None else "_internal_value")
 
 
 class ParameterValues:
@@ -75,26 +78,31 @@ class ParameterValues:
 
     Reading ~40 parameters through ``Parameter.value`` costs ~25 us, too much for a one-point
     call. Assigning a parameter replaces the array it is stored in, and an in-place edit of
-    an array-valued one changes its bytes: both are checked (~3 us) before the cached vector
-    is reused (the same object is returned while nothing changed).
+    an array-valued one changes its bytes: both are checked (~1-2 us for 50 parameters)
+    before the cached vector is reused (the same object is returned while nothing changed,
+    so callers may key caches of derived values on its identity).
     """
 
     def __init__(self, objs):
         self._objs = list(objs)
+        slots = [_slot(p) for p in self._objs]
+        self._dicts = [d for d, _ in slots]
+        self._keys = [k for _, k in slots]
         self._refs: list | None = None
-        self._bytes: list | None = None
+        self._arrays: list[int] = []
+        self._bytes: list[bytes] = []
         self._vector: np.ndarray | None = None
 
     def __call__(self) -> np.ndarray:
-        refs = [_stored(p) for p in self._objs]
-        if self._refs is not None and all(a is b for a, b in zip(refs, self._refs,
-                                                                   strict=True)):
-            if [r.tobytes() for r in refs if np.ndim(r)] == self._bytes:
-                return self._vector
+        refs = list(map(getitem, self._dicts, self._keys))
+        if (self._refs is not None and all(map(is_, refs, self._refs))
+                and [refs[i].tobytes() for i in self._arrays] == self._bytes):
+            return self._vector
         self._vector = np.array(_values(self._objs), dtype=float)
         self._vector.flags.writeable = False
         self._refs = refs  # held, so no replaced array can reuse an address in between
-        self._bytes = [r.tobytes() for r in refs if np.ndim(r)]
+        self._arrays = [i for i, r in enumerate(refs) if np.ndim(r)]
+        self._bytes = [refs[i].tobytes() for i in self._arrays]
         return self._vector
 
 
@@ -237,36 +245,45 @@ class FusedChain(CompoundModel):
     def _run_forward(self, x, y, fill):
         g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
-        bad = kernels.run(kernels.forward,
-                          (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
-                           0), (x, y), (out_x, out_y), (fill,), jac=_NO_JAC)
+        bad = run_kernel(kernels.forward,
+                         (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
+                          0), (x, y), (out_x, out_y), (fill,), _NO_JAC)
         return out_x, out_y, bad
 
     def _run_inverse(self, X, Y, fill):
         q, p, tol, max_iter = self.inverse_params()
         g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
-        bad = kernels.run(kernels.inverse,
-                          (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
-                           0),
-                          (X, Y), (out_x, out_y),
-                          (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+        bad = run_kernel(kernels.inverse,
+                         (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                          0),
+                         (X, Y), (out_x, out_y),
+                         (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return out_x, out_y, bad
 
     def __call__(self, *args, **kwargs):
-        if len(args) == 2 and any(map(is_dask, args)) and not set(kwargs) - _CALL_KWARGS:
-            return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
-        if len(args) != 2 or set(kwargs) - _CALL_KWARGS or not _plain(args):
+        if len(args) != 2 or (kwargs and not _CALL_KWARGS.issuperset(kwargs)):
             return super().__call__(*args, **kwargs)
-        masked = _mask_of(args)
+        a, b = args
+        scalars = type(a) is float and type(b) is float  # the one-point fast lane
+        masked = None
+        if not scalars:
+            if is_dask(a) or is_dask(b):
+                return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
+            if not _plain(args):
+                return super().__call__(*args, **kwargs)
+            masked = _mask_of(args)
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
-        a, b, shape = flat_pair(np.ma.getdata(args[0]), np.ma.getdata(args[1]))
+        if scalars:
+            a, b, shape = np.array((a,)), np.array((b,)), ()
+        else:
+            a, b, shape = flat_pair(np.ma.getdata(a), np.ma.getdata(b))
         if masked is not None:
             a, b = a.copy(), b.copy()
             a[masked.ravel()] = np.nan  # masked in -> masked out, never evaluated
             b[masked.ravel()] = np.nan
-        strict = self._bounds_error() and not with_bbox
+        strict = not with_bbox and self._bounds_error()
         kernel_fill = np.nan if strict else fill
         if self.kind == "distortion":
             out_x, out_y, bad = self._run_forward(a, b, kernel_fill)
@@ -337,6 +354,17 @@ def _mask_of(args):
     for m in masks:
         mask |= np.broadcast_to(m, shape)
     return mask
+
+
+def run_kernel(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
+               jac: np.ndarray | None = None) -> int:
+    """:func:`~wfc3gwcs.fast.kernels.run`, calling the kernel directly below its
+    threading threshold (the call ``run`` makes there, without its ~2 us of set-up)."""
+    if inputs[0].size < kernels.THREAD_MIN:
+        if jac is None:
+            return int(kernel(*head, *inputs, *outputs, *tail))
+        return int(kernel(*head, *inputs, *outputs, jac, *tail))
+    return kernels.run(kernel, head, inputs, outputs, tail, jac=jac)
 
 
 def is_dask(a) -> bool:

@@ -13,6 +13,8 @@ own evaluation.
 
 from __future__ import annotations
 
+from operator import is_
+
 import numpy as np
 from astropy.modeling import CompoundModel
 from astropy.modeling.models import (
@@ -27,7 +29,14 @@ from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
 from ..fast import kernels
-from ..fast.fused import FusedChain, ParameterValues, _parameter_objects, is_dask, lazy_pair
+from ..fast.fused import (
+    FusedChain,
+    ParameterValues,
+    _parameter_objects,
+    is_dask,
+    lazy_pair,
+    run_kernel,
+)
 from ..fast.layout import stages
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
 from .frames import FRAME_NAMES
@@ -124,10 +133,26 @@ class _Plan:
         if (len(sky) != 3 or not isinstance(sky[1], Pix2Sky_TAN)
                 or not isinstance(sky[2], RotateNative2Celestial)):
             raise KeyError("tangent -> world is not Scale & Scale | TAN | rotation")
-        self.sky = ParameterValues(_parameter_objects([*_pair_of(sky[0], Scale), sky[2]]))
+        sky_objs = _parameter_objects([*_pair_of(sky[0], Scale), sky[2]])
+        self.sky = ParameterValues(sky_objs)
+        # every parameter above, watched at once: while none changed (the same vector
+        # comes back), a call reuses the kernel vectors of the previous one
+        self.watch = ParameterValues(
+            _parameter_objects(dist.layout.leaves) + self.meta._objs + sky_objs
+            + ([] if self.ltv is None else self.ltv._objs))
         self._sky_cache = None
         self._p_cache = None
         self._t_cache = None
+        self._forward_cache = None
+        self._inverse_cache = None
+        self._mask_cache = None
+
+    def masked(self, box: np.ndarray) -> np.ndarray:
+        """``box`` intersected with the image mask (cached for the last ``box``)."""
+        cached = self._mask_cache
+        if cached is None or cached[0] is not box:
+            cached = self._mask_cache = (box, _intersection(box, self.mask))
+        return cached[1]
 
     def _ltv(self) -> tuple[float, float]:
         return (0.0, 0.0) if self.ltv is None else tuple(self.ltv())
@@ -145,11 +170,28 @@ class _Plan:
             self._p_cache = cached
         return cached[2]
 
-    def forward(self):
-        return self._with_ltv(self.dist.forward_params()), self.meta(), self._sky()
+    def forward(self) -> tuple:
+        """``(p, t, s)`` of the forward kernel, read live."""
+        key = self.watch()
+        cached = self._forward_cache
+        if cached is None or cached[0] is not key:
+            out = (self._with_ltv(self.dist.forward_params()), self.meta(), self._sky())
+            cached = self._forward_cache = (key, out)
+        return cached[1]
 
-    def inverse(self):
-        q, p, tol, max_iter = self.dist.inverse_params()
+    def inverse(self) -> tuple:
+        """``(q, p, tolerance, max_iterations, tinv, s)`` of the inverse kernel, read live
+        (the solver's tolerance and iteration limit are plain attributes: read each call)."""
+        key = self.watch()
+        cached = self._inverse_cache
+        if cached is None or cached[0] is not key:
+            q, p, _, _ = self.dist.inverse_params()
+            cached = self._inverse_cache = (key, self._inverse_vectors(q, p))
+        q, p, tinv, s = cached[1]
+        solver = self.dist._solver()
+        return q, p, solver.tolerance, solver.max_iterations, tinv, s
+
+    def _inverse_vectors(self, q, p) -> tuple:
         t = self.meta()
         cached = self._t_cache
         if cached is None or cached[0] is not t:
@@ -158,7 +200,7 @@ class _Plan:
             tr = -minv @ np.array(t[8:10])
             cached = (t, np.concatenate([minv.ravel(), tr, t[:4]]))
             self._t_cache = cached
-        return q, self._with_ltv(p), tol, max_iter, cached[1], self._sky()
+        return q, self._with_ltv(p), cached[1], self._sky()
 
     def _sky(self) -> np.ndarray:
         v = self.sky()
@@ -182,23 +224,30 @@ class FastWCS(WCS):
 
     def _fast_plan(self) -> _Plan | None:
         try:
-            names = tuple(step.frame.name for step in self._pipeline)
-            steps = tuple(step.transform for step in self._pipeline[:-1])
+            pipe = self._pipeline
+            steps = [step.transform for step in pipe]
+            frames = [step.frame for step in pipe]
         except AttributeError:
             return None
         # the user inverse of the first step holds the image mask (assigning one keeps the
-        # step's identity, so it is part of the key)
-        key = (*map(id, steps), id(getattr(steps[0], "_user_inverse", None)))
+        # step's identity, so it is part of the key); the key's objects are held by the
+        # cache, so no identity is reused while it is compared
+        steps.append(getattr(steps[0], "_user_inverse", None) if steps else None)
         cached = getattr(self, "_fast_cache", None)
-        if cached is not None and cached[0] == key:
-            return cached[1]
+        if (cached is not None and len(cached[0]) == len(steps)
+                and all(map(is_, cached[0], steps)) and all(map(is_, cached[1], frames))):
+            return cached[2]
         plan = None
+        try:
+            names = tuple(frame.name for frame in frames)
+        except AttributeError:
+            names = ()
         if names == FRAME_NAMES:
             try:
-                plan = _Plan(steps)
+                plan = _Plan(tuple(steps[:-2]))
             except (KeyError, IndexError, AttributeError):
                 plan = None
-        self._fast_cache = (key, plan)
+        self._fast_cache = (steps, frames, plan)
         return plan
 
     def _box(self, with_bounding_box: bool):
@@ -220,14 +269,14 @@ class FastWCS(WCS):
         return box, use
 
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
-        if len(args) == 2 and not kwargs and any(map(is_dask, args)):
-            return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
-                                               fill_value=fill_value), *args)
-        plan = None if kwargs or len(args) != 2 or not _plain(args) else self._fast_plan()
+        plan = self._plan_for(args, kwargs)
         if plan is None:
+            if len(args) == 2 and not kwargs and any(map(is_dask, args)):
+                return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
+                                                   fill_value=fill_value), *args)
             return super().__call__(*args, with_bounding_box=with_bounding_box,
                                     fill_value=fill_value, **kwargs)
-        x, y, shape = _flat(args)
+        x, y, shape = _points(args)
         p, t, s = plan.forward()
         g, tx, ty, use_table = plan.dist.table_arrays()[:4]
         box, use_box = self._box(with_bounding_box)
@@ -235,19 +284,19 @@ class FastWCS(WCS):
         # as gwcs: ``fill_value`` only outside the bounding box; off the chip NaN
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
-        kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-                    (out_a, out_d), (fill,), jac=_NO_JAC)
+        run_kernel(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
+             (out_a, out_d), (fill,), _NO_JAC)
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
-        if len(args) == 2 and not kwargs and any(map(is_dask, args)):
-            return lazy_pair(lambda a, b: self.invert(a, b, with_bounding_box=with_bounding_box,
-                                                      fill_value=fill_value), *args)
-        plan = None if kwargs or len(args) != 2 or not _plain(args) else self._fast_plan()
+        plan = self._plan_for(args, kwargs)
         if plan is None:
+            if len(args) == 2 and not kwargs and any(map(is_dask, args)):
+                return lazy_pair(lambda a, b: self.invert(
+                    a, b, with_bounding_box=with_bounding_box, fill_value=fill_value), *args)
             return super().invert(*args, with_bounding_box=with_bounding_box,
                                   fill_value=fill_value, **kwargs)
-        a, d, shape = _flat(args)
+        a, d, shape = _points(args)
         q, p, tol, max_iter, tinv, s = plan.inverse()
         g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
@@ -255,23 +304,121 @@ class FastWCS(WCS):
         if plan.mask is not None:
             # the image mask of the step's inverse: preimages off the image are NaN, as in
             # gwcs's own evaluation (with a bounding box, the two boxes' intersection)
-            box, use_box = _intersection(box, plan.mask), True
+            box, use_box = plan.masked(box), True
         mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        kernels.run(kernels.inverse, (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box,
-                                         mode),
-                    (a, d), (out_x, out_y),
-                    (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+        run_kernel(kernels.inverse, (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
+             (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return _shaped(out_x, out_y, shape)
+
+    def pixel_to_world(self, *pixel_arrays):
+        """As :meth:`gwcs.WCS.pixel_to_world` (the same ``SkyCoord``); for plain numbers
+        the coordinates are built straight from a ``UnitSphericalRepresentation`` of the
+        fast path's (ra, dec), not through the generic high-level machinery (~60 us less
+        a call)."""
+        ref = self._celestial_frame()
+        if (ref is None or len(pixel_arrays) != 2 or not all(type(a) in _BARE for a in
+                                                             pixel_arrays)
+                or self._plan_for(pixel_arrays, {}) is None):
+            return super().pixel_to_world(*pixel_arrays)
+        import astropy.units as u
+        from astropy.coordinates import SkyCoord, UnitSphericalRepresentation
+
+        ra, dec = self(*pixel_arrays)
+        rep = UnitSphericalRepresentation(np.asarray(ra) << u.deg, np.asarray(dec) << u.deg,
+                                          copy=False)
+        return SkyCoord(ref.realize_frame(rep), copy=False)
+
+    def world_to_pixel(self, *world_objects):
+        """As :meth:`gwcs.WCS.world_to_pixel`; a ``SkyCoord`` already in the world frame
+        (ICRS) is not put through ``transform_to`` (an identity costing ~120 us)."""
+        ref = self._celestial_frame()
+        if ref is not None and len(world_objects) == 1 and self._fast_plan() is not None:
+            values = _lonlat_in(world_objects[0], ref)
+            if values is not None:
+                return self.world_to_pixel_values(*values)
+        return super().world_to_pixel(*world_objects)
+
+    def _celestial_frame(self):
+        """The astropy frame (without data) of the world frame if it is a
+        ``CelestialFrame`` of (lon, lat) in degrees, the one gwcs builds ``SkyCoord``
+        objects in; else None (the generic high-level evaluation is used)."""
+        frame = self.output_frame
+        cached = getattr(self, "_celestial_cache", None)
+        if cached is not None and cached[0] is frame:
+            return cached[1]
+        ref = None
+        try:
+            classes = frame.world_axis_object_classes
+            (key, (cls, args, kw)), = classes.items()
+            components = [c[:2] for c in frame.world_axis_object_components]
+            import astropy.units as u
+            from astropy.coordinates import SkyCoord
+
+            if (cls is SkyCoord and not args and set(kw) == {"frame", "unit"}
+                    and kw["frame"] is frame.reference_frame
+                    and tuple(kw["unit"]) == (u.deg, u.deg)
+                    and tuple(frame.axes_order) == (0, 1)
+                    and components == [(key, 0), (key, 1)]):
+                ref = kw["frame"]
+        except (AttributeError, TypeError, ValueError):
+            ref = None
+        self._celestial_cache = (frame, ref)
+        return ref
+
+    def _plan_for(self, args, kwargs) -> _Plan | None:
+        """The plan if the call can take the fast path: two plain (non-dask) inputs and no
+        extra keywords; else None."""
+        if kwargs or len(args) != 2:
+            return None
+        a, b = args
+        if not (type(a) is float and type(b) is float) and (
+                not _plain(args) or is_dask(a) or is_dask(b)):
+            return None
+        return self._fast_plan()
+
+
+#: Input types the high-level fast lane takes as they are (no masks, units or dask).
+_BARE = (float, int, np.float64, np.ndarray)
+
+
+def _lonlat_in(coord, ref):
+    """``(lon, lat)`` in degrees of a ``SkyCoord`` whose frame is equivalent to ``ref``
+    (read off its spherical data, what ``transform_to(ref)`` would leave unchanged), or
+    None when it needs the generic path (another frame, Cartesian data, masks...)."""
+    from astropy.coordinates import (
+        SkyCoord,
+        SphericalRepresentation,
+        UnitSphericalRepresentation,
+    )
+
+    if not isinstance(coord, SkyCoord):
+        return None
+    frame = coord.frame
+    if type(frame) is not type(ref) or not frame.is_equivalent_frame(ref):
+        return None
+    data = frame.data
+    if type(data) not in (UnitSphericalRepresentation, SphericalRepresentation):
+        return None
+    import astropy.units as u
+
+    lon, lat = data.lon.to_value(u.deg), data.lat.to_value(u.deg)
+    if type(lon) not in _BARE or type(lat) not in _BARE:
+        return None
+    return lon, lat
+
+
+def _points(args) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    """Two plain inputs as 1-D float64 arrays and their shape (``()`` for scalars)."""
+    a, b = args
+    if type(a) is float and type(b) is float:
+        return np.array((a,)), np.array((b,)), ()
+    return flat_pair(a, b)
 
 
 def _intersection(box: np.ndarray, other: np.ndarray) -> np.ndarray:
     return np.array([max(box[0], other[0]), min(box[1], other[1]),
                      max(box[2], other[2]), min(box[3], other[3])])
-
-
-def _flat(args):
-    return flat_pair(args[0], args[1])
 
 
 def _shaped(a, b, shape):
