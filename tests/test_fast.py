@@ -276,3 +276,18 @@ def test_world_to_pixel_of_other_frames_and_representations():
         xy = w.world_to_pixel(coord)
         np.testing.assert_array_equal(xy, WCS.world_to_pixel(w, coord))
         np.testing.assert_allclose(xy, ([100.0, 3000.0], [200.0, 1500.0]), atol=1e-6)
+
+
+def test_deep_copies_watch_their_own_parameters():
+    import copy
+
+    w = example_wcs()
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    base_w, base_m = w(300.0, 400.0), model(300.0, 400.0)  # caches filled, then copied
+    w2, model2 = copy.deepcopy(w), copy.deepcopy(model)
+    w2.get_transform("meta", "tangent")["conformal"].translation = [1.0, 2.0]
+    model2["poly_x"].c2_0 = model2["poly_x"].c2_0.value + 0.05
+    assert w2(300.0, 400.0) == pytest.approx(WCS.__call__(w2, 300.0, 400.0), abs=1e-12)
+    assert w2(300.0, 400.0) != base_w and w(300.0, 400.0) == base_w
+    assert model2(300.0, 400.0) == pytest.approx(unfuse(model2)(300.0, 400.0), abs=1e-9)
+    assert model2(300.0, 400.0) != base_m and model(300.0, 400.0) == base_m

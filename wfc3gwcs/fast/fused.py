@@ -15,7 +15,7 @@ a fused inverse obtained from a forward chain keeps reading that chain's paramet
 
 from __future__ import annotations
 
-from operator import getitem, is_
+from operator import is_
 
 import numpy as np
 from astropy.modeling import CompoundModel
@@ -67,10 +67,10 @@ def _values(objs) -> list[float]:
     return out
 
 
-def _slot(p) -> tuple[dict, str]:
-    """Where a ``Parameter`` stores its value: ``(its __dict__, key)``; astropy replaces
-    the array there on every assignment (``_internal_value`` when it has a setter)."""
-    return p.__dict__, ("_value" if p._setter is None else "_internal_value")
+def _slot(p) -> str:
+    """The attribute a ``Parameter`` stores its value in; astropy replaces the array there
+    on every assignment (``_internal_value`` when the parameter has a setter)."""
+    return "_value" if p._setter is None else "_internal_value"
 
 
 class ParameterValues:
@@ -85,16 +85,16 @@ class ParameterValues:
 
     def __init__(self, objs):
         self._objs = list(objs)
-        slots = [_slot(p) for p in self._objs]
-        self._dicts = [d for d, _ in slots]
-        self._keys = [k for _, k in slots]
+        # attribute names, not the objects' __dict__s: a deep copy of the owner copies the
+        # parameters and this list together, and must watch the copies
+        self._keys = [_slot(p) for p in self._objs]
         self._refs: list | None = None
         self._arrays: list[int] = []
         self._bytes: list[bytes] = []
         self._vector: np.ndarray | None = None
 
     def __call__(self) -> np.ndarray:
-        refs = list(map(getitem, self._dicts, self._keys))
+        refs = list(map(getattr, self._objs, self._keys))
         if (self._refs is not None and all(map(is_, refs, self._refs))
                 and [refs[i].tobytes() for i in self._arrays] == self._bytes):
             return self._vector
