@@ -5,30 +5,90 @@ of the first pixel at 0) unless their docstring says otherwise; meta-frame posit
 everything inside the solution use the paper's (centre of pixel (1, 1) at (0.5, 0.5)).
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-from .asdf.files import load, save
-from .astrometry import align, crossmatch, pixel_area_map
-from .astrometry.joint import align_exposures
-from .calibration import export_gc_images, import_gc_images, self_calibrate
-from .catalog import correct, correct_catalog
-from .distortion import distortion_model, solution_model
-from .models import (
-    LithographicGrid,
-    LithographicTable,
-    PolynomialInverse,
-    TableInverse,
-    fit_table,
-)
-from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
-from .wcs import Pointing, PointingFit, build_wcs, fit_pointing, wcs_from_exposure, wcs_from_fits
-from .wcs.export import to_fits_sip
-from .wcs.update import fits_wcs_extensions, update_fits
+import importlib
+from typing import TYPE_CHECKING, Any
 
-try:
-    __version__ = version("wfc3gwcs")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0"
+# The public names, by the module that defines them. They are imported on first use (module
+# ``__getattr__``), so ``import wfc3gwcs`` stays light (no gwcs, astropy.coordinates, asdf,
+# numba, dask or matplotlib until a name that needs them is used).
+_SOURCES: dict[str, tuple[str, ...]] = {
+    ".asdf.files": ("load", "save"),
+    ".astrometry": ("align", "crossmatch", "pixel_area_map"),
+    ".astrometry.joint": ("align_exposures",),
+    ".calibration": ("export_gc_images", "import_gc_images", "self_calibrate"),
+    ".catalog": ("correct", "correct_catalog"),
+    ".distortion": ("distortion_model", "solution_model"),
+    ".models": ("LithographicGrid", "LithographicTable", "PolynomialInverse", "TableInverse",
+                "fit_table"),
+    ".solution": ("CHIPS", "FILTERS", "LinearTerms", "Solution", "bundled_solution"),
+    ".wcs": ("Pointing", "PointingFit", "build_wcs", "fit_pointing", "wcs_from_exposure",
+             "wcs_from_fits"),
+    ".wcs.export": ("to_fits_sip",),
+    ".wcs.update": ("fits_wcs_extensions", "update_fits"),
+}
+_MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
+
+if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checkers
+    from .asdf.files import load, save
+    from .astrometry import align, crossmatch, pixel_area_map
+    from .astrometry.joint import align_exposures
+    from .calibration import export_gc_images, import_gc_images, self_calibrate
+    from .catalog import correct, correct_catalog
+    from .distortion import distortion_model, solution_model
+    from .models import (
+        LithographicGrid,
+        LithographicTable,
+        PolynomialInverse,
+        TableInverse,
+        fit_table,
+    )
+    from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
+    from .wcs import (
+        Pointing,
+        PointingFit,
+        build_wcs,
+        fit_pointing,
+        wcs_from_exposure,
+        wcs_from_fits,
+    )
+    from .wcs.export import to_fits_sip
+    from .wcs.update import fits_wcs_extensions, update_fits
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("wfc3gwcs")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "0.0.0"
+
+
+def _is_submodule(name: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(f"{__name__}.{name}") is not None
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name (or a subpackage, ``wfc3gwcs.wcs``...) on first use."""
+    if name in _MODULE_OF:
+        value = getattr(importlib.import_module(_MODULE_OF[name], __name__), name)
+    elif name == "__version__":
+        value = _version()
+    elif not name.startswith("__") and _is_submodule(name):
+        return importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "CHIPS",

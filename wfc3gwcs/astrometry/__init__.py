@@ -6,6 +6,9 @@
 * :func:`pixel_area_map`: pixel areas from the analytic Jacobian of the solution.
 """
 
+import importlib
+from typing import Any
+
 from .align import FIT_MODELS, AlignmentFit, align, tangent_coordinates
 from .crossmatch import Match, crossmatch, match_to_catalog
 from .pixel_area import PAM_REFERENCE_PIXEL, distortion_jacobian, pixel_area, pixel_area_map
@@ -23,3 +26,10 @@ __all__ = [
     "pixel_area_map",
     "tangent_coordinates",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Submodules not imported above (``joint``) are imported on first use."""
+    if name == "joint":
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -29,11 +29,12 @@ import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from astropy.coordinates import SkyCoord
-from gwcs import WCS
+
+if TYPE_CHECKING:  # imported where used: ``import wfc3gwcs.astrometry`` stays light
+    from gwcs import WCS
 
 __all__ = ["CLIP_FLOOR_MAS", "FIT_MODELS", "AlignmentFit", "align", "tangent_coordinates"]
 
@@ -143,6 +144,8 @@ def tangent_coordinates(wcs: WCS, x, y) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_pipeline(wcs: WCS) -> None:
+    from gwcs import WCS
+
     if not isinstance(wcs, WCS):
         raise TypeError(f"expected a gwcs.WCS, got {type(wcs).__name__}")
     missing = {"detector", "meta", "tangent", "world"} - set(wcs.available_frames)
@@ -172,6 +175,8 @@ def _xy_pair(xy, where: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _radec_pair(radec, where: str) -> tuple[np.ndarray, np.ndarray]:
+    from astropy.coordinates import SkyCoord
+
     if isinstance(radec, SkyCoord):
         icrs = radec.icrs
         return (np.ravel(icrs.ra.deg).astype(float), np.ravel(icrs.dec.deg).astype(float))
@@ -295,6 +300,8 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         Unknown ``fit``, inputs of different lengths, WCSs that do not share a tangent
         plane, fewer than ``min_stars`` usable stars, or a degenerate star configuration.
     """
+    from gwcs import WCS
+
     if fit not in FIT_MODELS:
         raise ValueError(f"fit must be one of {tuple(FIT_MODELS)}, got {fit!r}")
     if isinstance(getattr(wcs, "wcs", None), dict):  # an ExposureWCS: {label: WCS}

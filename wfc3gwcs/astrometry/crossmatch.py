@@ -10,10 +10,13 @@ a few arcsec needs. :func:`match_to_catalog` does it for detector positions thro
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import astropy.units as u
 import numpy as np
-from astropy.coordinates import SkyCoord, match_coordinates_sky, search_around_sky
+
+if TYPE_CHECKING:  # imported where used: ``import wfc3gwcs.astrometry`` stays light
+    from astropy.coordinates import SkyCoord
 
 __all__ = ["Match", "crossmatch", "match_to_catalog"]
 
@@ -46,6 +49,8 @@ class Match:
 
 def _offset_mode(coords: SkyCoord, catalog: SkyCoord, search_radius: u.Quantity,
                  bin_size: u.Quantity) -> u.Quantity:
+    from astropy.coordinates import search_around_sky
+
     i1, i2, _, _ = search_around_sky(coords, catalog, search_radius)
     if i1.size == 0:
         return u.Quantity([0.0, 0.0], u.arcsec)
@@ -88,6 +93,8 @@ def crossmatch(coords: SkyCoord, catalog: SkyCoord, *,
         Pairs ``(coords[index], catalog[catalog_index])``; each star and each catalog entry
         appears at most once.
     """
+    from astropy.coordinates import match_coordinates_sky
+
     if len(coords) == 0 or len(catalog) == 0:
         return Match(np.zeros(0, int), np.zeros(0, int), u.Quantity([], u.arcsec),
                      u.Quantity([0.0, 0.0], u.arcsec))
