@@ -4,6 +4,8 @@ import astropy.units as u
 import numpy as np
 import pytest
 from astropy.coordinates import SkyCoord
+from astropy.modeling.models import Shift
+from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
 import wfc3gwcs
@@ -124,6 +126,44 @@ def test_fast_wcs_outside_image_is_nan_in_both():
         full(999.0, 510.0)[0], abs=1e-12)
 
 
+@pytest.mark.parametrize("with_bounding_box", [False, True])
+def test_subarray_invert_is_nan_off_the_image_as_gwcs(with_bounding_box):
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    full = example_wcs()
+    # full-chip pixels: on the image, just off each edge, far off it, off the chip, NaN
+    x = np.array([1050.0, 1000.2, 999.2, 1199.3, 1199.7, 1100.0, 1100.0, 10.0, 4095.0, 50.0])
+    y = np.array([550.0, 500.2, 550.0, 550.0, 550.0, 499.2, 600.2, 10.0, 2050.0, 3000.0])
+    ra, dec = full(x, y, with_bounding_box=False)
+    ra, dec = np.append(ra, np.nan), np.append(dec, 10.0)
+    xi, yi = w.invert(ra, dec, with_bounding_box=with_bounding_box)
+    xg, yg = WCS.invert(w, ra, dec, with_bounding_box=with_bounding_box)
+    np.testing.assert_array_equal(np.isnan(xi), np.isnan(xg))
+    np.testing.assert_array_equal(np.isnan(yi), np.isnan(yg))
+    on = np.isfinite(xi)
+    assert on.tolist() == [True, True, False, True] + [False] * 7
+    assert np.abs(xi[on] - xg[on]).max() < 1e-7 and np.abs(yi[on] - yg[on]).max() < 1e-7
+    assert np.abs(xi[on] - (x[on[:-1]] - 1000.0)).max() < 1e-6
+    if not with_bounding_box:  # gwcs uses no fill value without the bounding box
+        xf, yf = w.invert(ra, dec, with_bounding_box=False, fill_value=-7.0)
+        np.testing.assert_array_equal(np.isnan(xf), ~on)
+        np.testing.assert_array_equal(np.isnan(yf), ~on)
+        back = w(np.array([-5.0, 50.0]), np.array([10.0, -3000.0]), with_bounding_box=False,
+                 fill_value=-7.0)
+        np.testing.assert_array_equal(np.isnan(back[0]), [False, True])
+
+
+def test_replaced_step_inverse_is_what_invert_uses():
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    ra, dec = example_wcs()(np.array([1050.0, 990.0]), np.array([550.0, 550.0]))
+    step = w.pipeline[0].transform
+    assert np.isnan(w.invert(ra, dec, with_bounding_box=False)[0][1])
+    step.inverse = step.inverse.left  # no image mask: off-image pixels come back
+    xi, yi = w.invert(ra, dec, with_bounding_box=False)
+    xg, yg = WCS.invert(w, ra, dec, with_bounding_box=False)
+    assert np.abs(xi - xg).max() < 1e-7 and np.abs(yi - yg).max() < 1e-7
+    assert xi[1] == pytest.approx(-10.0, abs=1e-6)
+
+
 def test_world_to_pixel_near_the_pole():
     # gwcs's own invert filters by the footprint's RA/Dec range, which fails when the
     # pole is on the image; the fused inverse needs no such filter.
@@ -184,3 +224,70 @@ def test_inverse_follows_forward_edits(fused, rng):
     xi, yi = inverse_before(X, Y)
     if fused:
         assert max(np.abs(xi - x).max(), np.abs(yi - y).max()) < 1e-6
+
+
+def test_one_point_caches_see_edits_of_every_step():
+    w = example_wcs(shape=(100, 200), ltv=(-1000.0, -500.0))
+    sky = w(50.0, 40.0)
+    t1, t2, t3 = (w.get_transform(a, b) for a, b in
+                  [("detector", "meta"), ("meta", "tangent"), ("tangent", "world")])
+    shift = next(m for m in t1.left if isinstance(m, Shift))
+    rot = next(m for m in t3 if isinstance(m, RotateNative2Celestial))
+    dist = t1.right
+    edits = [(t2[0], "offset", 3.0), (rot, "lon", 2e-5), (dist["poly_x"], "c2_0", 0.02),
+             (shift, "offset", 0.5)]
+    for model, name, delta in edits:
+        before = w(50.0, 40.0), w.invert(*sky)
+        setattr(model, name, getattr(model, name).value + delta)
+        after = w(50.0, 40.0), w.invert(*sky)
+        assert np.isfinite([*after[0], *after[1]]).all(), name
+        assert after[0] != before[0] and after[1] != before[1], name
+        assert after[0] == pytest.approx(WCS.__call__(w, 50.0, 40.0), abs=1e-10)
+        assert w.invert(*after[0]) == pytest.approx((50.0, 40.0), abs=1e-7)
+        if model is not shift:  # the step's user inverse holds a copy of the LTV shift
+            assert after[1] == pytest.approx(WCS.invert(w, *sky), abs=1e-7)
+
+
+@pytest.mark.parametrize("pixels", [(100.0, 200.0), (np.array([1.0, 4000.0, -3.0]),
+                                                     np.array([2.0, 2000.0, 5.0]))])
+def test_pixel_to_world_and_back_as_the_generic_high_level_api(pixels):
+    w = example_wcs()
+    fast = w.pixel_to_world(*pixels)
+    generic = WCS.pixel_to_world(w, *pixels)  # astropy's mixin: values, then SkyCoord
+    assert isinstance(fast, SkyCoord) and fast.is_equivalent_frame(generic)
+    assert fast.shape == generic.shape and type(fast.data) is type(generic.data)
+    np.testing.assert_array_equal(fast.ra.deg, generic.ra.deg)
+    np.testing.assert_array_equal(fast.dec.deg, generic.dec.deg)
+    back = w.world_to_pixel(fast)
+    np.testing.assert_array_equal(back, WCS.world_to_pixel(w, fast))
+    assert type(back[0]) is type(WCS.world_to_pixel(w, fast)[0])
+    finite = np.isfinite(np.atleast_1d(back[0]))
+    assert finite.any()
+    assert np.abs(np.atleast_1d(back[0])[finite] - np.atleast_1d(pixels[0])[finite]).max() < 1e-6
+
+
+def test_world_to_pixel_of_other_frames_and_representations():
+    w = example_wcs()
+    icrs = w.pixel_to_world(np.array([100.0, 3000.0]), np.array([200.0, 1500.0]))
+    others = [icrs.transform_to("fk5"), icrs.transform_to("galactic"),
+              SkyCoord(icrs.ra, icrs.dec, distance=[1, 2] * u.kpc),
+              SkyCoord(icrs.cartesian, frame="icrs", representation_type="cartesian")]
+    for coord in others:
+        xy = w.world_to_pixel(coord)
+        np.testing.assert_array_equal(xy, WCS.world_to_pixel(w, coord))
+        np.testing.assert_allclose(xy, ([100.0, 3000.0], [200.0, 1500.0]), atol=1e-6)
+
+
+def test_deep_copies_watch_their_own_parameters():
+    import copy
+
+    w = example_wcs()
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    base_w, base_m = w(300.0, 400.0), model(300.0, 400.0)  # caches filled, then copied
+    w2, model2 = copy.deepcopy(w), copy.deepcopy(model)
+    w2.get_transform("meta", "tangent")["conformal"].translation = [1.0, 2.0]
+    model2["poly_x"].c2_0 = model2["poly_x"].c2_0.value + 0.05
+    assert w2(300.0, 400.0) == pytest.approx(WCS.__call__(w2, 300.0, 400.0), abs=1e-12)
+    assert w2(300.0, 400.0) != base_w and w(300.0, 400.0) == base_w
+    assert model2(300.0, 400.0) == pytest.approx(unfuse(model2)(300.0, 400.0), abs=1e-9)
+    assert model2(300.0, 400.0) != base_m and model(300.0, 400.0) == base_m

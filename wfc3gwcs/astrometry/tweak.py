@@ -34,7 +34,7 @@ def tweakwcs_corrector(wcs, meta: dict[str, Any] | None = None):
     """Return a :class:`WFC3GWCSCorrector` of ``wcs`` (a WCS of :func:`wfc3gwcs.build_wcs`),
     for ``tweakwcs.align_wcs``; ``meta`` as for tweakwcs's correctors (e.g. ``{"catalog":
     table, "name": ...}`` with the image's sources in columns ``x, y``, astropy pixels)."""
-    return WFC3GWCSCorrector(wcs, meta=meta)
+    return WFC3GWCSCorrector(wcs, meta=meta)  # type: ignore[call-arg]
 
 
 def _corrector_class():
