@@ -598,14 +598,20 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     bad = 0
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
-        for k in range(m):
-            A, B = a_in[lo + k], b_in[lo + k]
-            if sky:
-                xi, eta = _sky_to_tan(s, A, B)
+        if sky:  # sky -> meta first, in a loop of its own (it branches)
+            for k in range(m):
+                xi, eta = _sky_to_tan(s, a_in[lo + k], b_in[lo + k])
                 uu = tinv[0] * xi + tinv[1] * eta + tinv[4]
                 vv = tinv[2] * xi + tinv[3] * eta + tinv[5]
-                A = uu / tinv[8] - tinv[6]
-                B = vv / tinv[9] - tinv[7]
+                xc[k] = uu / tinv[8] - tinv[6]
+                yc[k] = vv / tinv[9] - tinv[7]
+        else:
+            for k in range(m):
+                xc[k] = a_in[lo + k]
+                yc[k] = b_in[lo + k]
+        # branch-free, so that the compiler vectorises it across points
+        for k in range(m):
+            A, B = xc[k], yc[k]
             x1 = q[0] * A + q[1] * B + q[4]
             y1 = q[2] * A + q[3] * B + q[5]
             a = q[6] * x1 + q[7] * y1 + q[10]
