@@ -166,3 +166,17 @@ def test_solution_for_another_filter_is_refused(tmp_path):
     sol = example_solution_with_tables("F814W", 1)
     with pytest.raises(ValueError, match=r"F606W.*F814W"):
         wfc3gwcs.update_fits(DATA, tmp_path / "o.fits", solution=sol)
+
+
+def test_provenance_keywords_travel_with_the_written_file(tmp_path):
+    # Issue 12 item 4: the solution's origin, its reference, the table origin and the
+    # pointing fit are recorded in each SCI header of the write-back.
+    dst = wfc3gwcs.update_fits(DATA, tmp_path / "p_flc.fits").exposure
+    with fits.open(tmp_path / "p_flc.fits") as hl:
+        for label in ("SCI,1", "SCI,2"):
+            h = hl["SCI", int(label[-1])].header
+            meta = dst.wcs[label].wfc3gwcs_meta
+            assert h["WGSOLN"] == "bundled released"
+            assert h["WGBIBCOD"] == "2011PASP..123..622B"
+            assert h["WGTABLE"] == "released"
+            assert h["WGFITRMS"] == pytest.approx(meta["pointing_fit"]["rms_px"])

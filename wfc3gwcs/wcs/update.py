@@ -20,7 +20,6 @@ import gzip
 import os
 import re
 import string
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -214,6 +213,7 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
             for card in wcs_header.cards:
                 new.set(card.keyword, card.value, card.comment)
             new["S_REGION"] = (s_region(w), "footprint of the chip (ICRS, deg)")
+            _provenance_cards(new, getattr(w, "wfc3gwcs_meta", None) or {})
             cd = report.wcs.wcs.cd
             new["ORIENTAT"] = (float(np.degrees(np.arctan2(cd[0, 1], cd[1, 1]))),
                                "position angle of image y axis (deg. e of n)")
@@ -226,31 +226,43 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
     return FitsWriteback(headers, exts, reports, alternates, exposure, notes)
 
 
+def _provenance_cards(header: fits.Header, meta: dict) -> None:
+    """Record where the WCS's numbers come from (issue 12: provenance travels with the
+    file): the solution's origin, bibcode and table origin, the pointing fit, and the
+    alignment if any (short FITS keywords; the full record is ``wcs.wfc3gwcs_meta``)."""
+    sol = meta.get("solution") or {}
+    if sol:
+        header["WGSOLN"] = (str(sol.get("origin", ""))[:68], "wfc3gwcs solution origin")
+        header["WGBIBCOD"] = (str(sol.get("bibcode", ""))[:68], "solution reference")
+        header["WGTABLE"] = (str(sol.get("table_origin", ""))[:68],
+                             "look-up table origin")
+    fit = meta.get("pointing_fit") or {}
+    if "rms_px" in fit:
+        header["WGFITRMS"] = (float(fit["rms_px"]), "[pix] pointing fit to header WCS, rms")
+    align = meta.get("alignment") or {}
+    if align:
+        if "rms_mas" in align:
+            header["WGALRMS"] = (float(align["rms_mas"]), "[mas] alignment rms")
+        if "n_used" in align:
+            header["WGALN"] = (int(align["n_used"]), "stars used by the alignment")
+        if align.get("reference"):
+            header["WGALREF"] = (str(align["reference"])[:68], "alignment reference")
+
+
 def _write_atomic(hdulist: fits.HDUList, dst: Path, overwrite: bool) -> None:
-    directory = dst.parent if str(dst.parent) else Path(".")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=directory)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            if dst.name.lower().endswith(".gz"):
-                with gzip.GzipFile(fileobj=stream, mode="wb") as gz:
-                    hdulist.writeto(gz)
-            else:
-                hdulist.writeto(stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        if overwrite:
-            os.replace(tmp, dst)
+    """Write ``hdulist`` to ``dst`` with the package's one atomic writer (gzip if the name
+    ends in ``.gz``)."""
+    from .._atomic import atomic_write
+
+    def write(stream) -> None:
+        if dst.name.lower().endswith(".gz"):
+            with gzip.GzipFile(fileobj=stream, mode="wb") as gz:
+                hdulist.writeto(gz)
         else:
-            os.link(tmp, dst)  # fails if dst appeared meanwhile: never clobbers
-            tmp.unlink()
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-        raise
+            hdulist.writeto(stream)
+
+    atomic_write(dst, write, overwrite=overwrite,
+                 hint="pass overwrite=True (command line: --overwrite)")
 
 
 def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None,
