@@ -53,19 +53,22 @@ PAPER_DOMAIN: tuple[tuple[float, float], tuple[float, float]] = (
     (0.0, float(CHIP_SHAPE_XY[1])),
 )
 
-Origin = Literal["0", "1", "paper"]
+#: A pixel convention: 0 (astropy/gwcs), 1 (FITS) or "paper" (Bellini et al.). The
+#: strings "0" and "1" are accepted too (what a command line gives).
+Origin = Literal[0, 1, "paper"]
+#: The conventions as the command line spells them (``--origin``).
 ORIGINS: tuple[str, ...] = ("0", "1", "paper")
 
 _TO_PAPER = {"0": 0.5, "1": -0.5, "paper": 0.0}
 
 
-def to_paper_offset(origin: str | int) -> float:
+def to_paper_offset(origin: Origin | str) -> float:
     """Return the offset that converts positions in ``origin`` to the paper's convention.
 
     Parameters
     ----------
-    origin : {"0", "1", "paper"} or {0, 1}
-        ``"0"``: astropy/gwcs (centre of first pixel at 0); ``"1"``: FITS (centre at 1);
+    origin : {0, 1, "paper"} (or the strings "0", "1")
+        0: astropy/gwcs (centre of first pixel at 0); 1: FITS (centre at 1);
         ``"paper"``: Bellini et al. (centre of first pixel at 0.5).
 
     Returns
@@ -74,7 +77,7 @@ def to_paper_offset(origin: str | int) -> float:
         ``paper = position + offset``.
     """
     key = str(origin)
-    if key not in _TO_PAPER:
+    if isinstance(origin, bool) or key not in _TO_PAPER:
         raise ValueError(f"origin must be one of {ORIGINS}, got {origin!r}")
     return _TO_PAPER[key]
 
