@@ -62,7 +62,7 @@ ORIGINS: tuple[str, ...] = ("0", "1", "paper")
 _TO_PAPER = {"0": 0.5, "1": -0.5, "paper": 0.0}
 
 
-def to_paper_offset(origin: Origin | str) -> float:
+def to_paper_offset(origin: Origin | str | int) -> float:
     """Return the offset that converts positions in ``origin`` to the paper's convention.
 
     Parameters
