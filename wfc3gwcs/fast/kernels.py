@@ -45,6 +45,7 @@ import itertools
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -56,6 +57,7 @@ __all__ = [
     "INVERSE_SKY",
     "N_PARAMS",
     "USE_BOX",
+    "KernelGrid",
     "forward",
     "grid_arrays",
     "inverse",
@@ -155,7 +157,38 @@ def _poly_residual(p, u, v, xc, yc):
 # comparisons, not by scans.
 
 
-def grid_arrays(grid) -> tuple:
+class KernelGrid(NamedTuple):
+    """The kernels' form ``g`` of a look-up-table grid (paper convention), per axis:
+    zone edges, first node and node count of each zone, node positions, cells per pixel,
+    1/(node spacing), the lines (with +-inf ends); then which zone owns a point on a line
+    (``upper``: 1 right of/above), the bucket index of zones for direct lookup and its
+    frame (origin, 1/width per axis), and each zone as a half-open range."""
+
+    x_edges: np.ndarray
+    x_start: np.ndarray
+    x_count: np.ndarray
+    x_nodes: np.ndarray
+    x_per_px: np.ndarray
+    x_inv_span: np.ndarray
+    x_lines: np.ndarray
+    y_edges: np.ndarray
+    y_start: np.ndarray
+    y_count: np.ndarray
+    y_nodes: np.ndarray
+    y_per_px: np.ndarray
+    y_inv_span: np.ndarray
+    y_lines: np.ndarray
+    upper: np.ndarray
+    x_bucket: np.ndarray
+    y_bucket: np.ndarray
+    bucket_frame: np.ndarray
+    x_zone_lo: np.ndarray
+    x_zone_hi: np.ndarray
+    y_zone_lo: np.ndarray
+    y_zone_hi: np.ndarray
+
+
+def grid_arrays(grid) -> KernelGrid:
     """Return the kernel form ``g`` of a :class:`~wfc3gwcs.models.LithographicGrid`."""
     def axis(edges, cells, nodes, upper):
         edges = np.array(edges, dtype=float)
@@ -182,18 +215,19 @@ def grid_arrays(grid) -> tuple:
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
     ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
     ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
-    return (*ax, *ay, np.array(upper, dtype=np.int64), bx, by, np.array([*fx, *fy]), *zx,
-            *zy)
+    return KernelGrid(*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
+                      np.array([*fx, *fy]), *zx, *zy)
 
 
-def unbounded_grid() -> tuple:
+def unbounded_grid() -> KernelGrid:
     """A ``g`` without zones and without edges: the chip check of the kernels always
     passes (for pieces without a table)."""
     def axis():
         return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
                 np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
-    return (*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
-            np.zeros(1, np.int64), np.zeros(4), *[np.array([-1e300]), np.array([1e300])] * 2)
+    return KernelGrid(*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
+                      np.zeros(1, np.int64), np.zeros(4),
+                      *[np.array([-1e300]), np.array([1e300])] * 2)
 
 
 def table_curvature(g, table_x, table_y) -> float:
@@ -205,7 +239,7 @@ def table_curvature(g, table_x, table_y) -> float:
     (hx hy)``: the error is below ``|c| |s|**2 / 2`` times ``|J**-1|`` (< 1.01 for tables
     of < 1 px). Returned: twice the largest ``|c|`` of both tables over all cells.
     """
-    kx, ky = g[5][:-1], g[12][:-1]
+    kx, ky = g.x_inv_span[:-1], g.y_inv_span[:-1]
     worst = 0.0
     for t in (np.asarray(table_x, dtype=float), np.asarray(table_y, dtype=float)):
         if t.shape[0] < 2 or t.shape[1] < 2:
@@ -483,16 +517,19 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
     ``(dxt, dyt)`` instead of the meta position.
     """
-    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
-    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
-    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
+    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
+    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
+    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
+    upx, upy = g.upper[0] != 0, g.upper[1] != 0
+    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
     x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     want_jac = (mode & FORWARD_JACOBIAN) != 0
     delta = (mode & FORWARD_DELTA) != 0
-    x_zlo, x_zhi, y_zlo, y_zhi = g[18], g[19], g[20], g[21]
+    x_zlo, x_zhi, y_zlo, y_zhi = g.x_zone_lo, g.x_zone_hi, g.y_zone_lo, g.y_zone_hi
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
     kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
     a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -579,9 +616,12 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     then per point the iterative path where that did not converge, the table inverse and
     the chip check.
     """
-    x_e, x_s, x_c, x_n, x_p, x_k, x_l = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
-    y_e, y_s, y_c, y_n, y_p, y_k, y_l = g[7], g[8], g[9], g[10], g[11], g[12], g[13]
-    upx, upy, x_b, y_b, fr = g[14][0] != 0, g[14][1] != 0, g[15], g[16], g[17]
+    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
+    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
+    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
+    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
+    upx, upy = g.upper[0] != 0, g.upper[1] != 0
+    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
     x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
