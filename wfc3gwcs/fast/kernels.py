@@ -215,8 +215,8 @@ def grid_arrays(grid) -> KernelGrid:
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
     ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
     ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
-    return KernelGrid(*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
-                      np.array([*fx, *fy]), *zx, *zy)
+    return KernelGrid._make((*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
+                             np.array([*fx, *fy]), *zx, *zy))
 
 
 def unbounded_grid() -> KernelGrid:
@@ -225,9 +225,9 @@ def unbounded_grid() -> KernelGrid:
     def axis():
         return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
                 np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
-    return KernelGrid(*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
-                      np.zeros(1, np.int64), np.zeros(4),
-                      *[np.array([-1e300]), np.array([1e300])] * 2)
+    return KernelGrid._make((*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
+                             np.zeros(1, np.int64), np.zeros(4),
+                             *[np.array([-1e300]), np.array([1e300])] * 2))
 
 
 def table_curvature(g, table_x, table_y) -> float:
