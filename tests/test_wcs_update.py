@@ -180,3 +180,12 @@ def test_provenance_keywords_travel_with_the_written_file(tmp_path):
             assert h["WGBIBCOD"] == "2011PASP..123..622B"
             assert h["WGTABLE"] == "released"
             assert h["WGFITRMS"] == pytest.approx(meta["pointing_fit"]["rms_px"])
+
+
+def test_write_back_raises_no_header_warning(tmp_path):
+    # every card fits in 80 characters: astropy would truncate a comment with a warning
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", fits.verify.VerifyWarning)
+        wfc3gwcs.update_fits(DATA, tmp_path / "w_flc.fits")

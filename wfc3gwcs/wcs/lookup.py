@@ -151,7 +151,7 @@ class ChipFitsWCS:
             key = f"CPERR{num}" if kind == "DP" else f"D2IMERR{num}"
             header[key] = (err, "[pix] largest value of the look-up table")
             exts.append(hdu)
-        header["WCSDRMS"] = (self.rms_px, "[pix] rms error vs wfc3gwcs gwcs, >1 px from lines")
+        header["WCSDRMS"] = (self.rms_px, "[pix] rms vs wfc3gwcs, >1 px from lines")
         header["WCSDMAX"] = (self.max_px, f"[pix] max error >{LINE_MARGIN:g} px from a litho line")
         header["WCSDMAXA"] = (self.max_all_px, "[pix] max error over the whole grid")
         header["WCSDSTEP"] = (self.check_step, "[pix] step of the check grid")
