@@ -35,8 +35,9 @@ def test_align_does_not_import_gwcs():
     out = _run(
         "import json, sys\n"
         "import wfc3gwcs.astrometry.align\n"
-        "print(json.dumps({m: m in sys.modules for m in ('gwcs', 'dask', 'matplotlib')}))")
-    assert out == {"gwcs": False, "dask": False, "matplotlib": False}
+        "print(json.dumps({m: m in sys.modules for m in ('gwcs', 'matplotlib')}))")
+    # (not dask: with astropy 6.1 astropy.table imports it itself when it is installed)
+    assert out == {"gwcs": False, "matplotlib": False}
 
 
 def test_every_public_name_resolves_in_a_fresh_process():
