@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from astropy.modeling import CompoundModel
 
+from ..models.lithographic import masked_points
 from . import kernels
 from .layout import forward_layout, inverse_layout, rebuild
 from .pieces import (
@@ -275,7 +276,7 @@ class FusedChain(CompoundModel):
                 return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
             if not _plain(args):
                 return super().__call__(*args, **kwargs)
-            masked = _mask_of(args)
+            masked = masked_points(*args)
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
         if scalars:
@@ -345,18 +346,6 @@ def _rebuild(kind, op, left, right, name, inverse, bbox, inputs=None, outputs=No
     if bbox is not None:
         model._user_bounding_box = bbox
     return model
-
-
-def _mask_of(args):
-    """The combined mask of masked-array inputs (broadcast), or None if none is masked."""
-    masks = [np.ma.getmaskarray(a) for a in args if isinstance(a, np.ma.MaskedArray)]
-    if not masks:
-        return None
-    shape = np.broadcast_shapes(*(np.shape(a) for a in args))
-    mask = np.zeros(shape, dtype=bool)
-    for m in masks:
-        mask |= np.broadcast_to(m, shape)
-    return mask
 
 
 def run_kernel(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,

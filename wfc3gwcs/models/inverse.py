@@ -15,7 +15,7 @@ import numpy as np
 from astropy.modeling import CompoundModel, Model
 from astropy.modeling.models import Identity
 
-from .lithographic import LithographicTable, masked_points
+from .lithographic import LithographicTable, remask, unmask
 from .polynomial import PolynomialParts, polynomial_parts
 
 __all__ = ["PolynomialInverse", "TableInverse"]
@@ -98,10 +98,10 @@ class TableInverse(_StepInverse):
         from ..fast.pieces import invert_table
 
         (x0, x1), (y0, y1) = self.table.grid.domain
-        mask, u, v = _unmask(u, v, (0.5 * (x0 + x1), 0.5 * (y0 + y1)))
+        mask, u, v = unmask(u, v, (0.5 * (x0 + x1), 0.5 * (y0 + y1)))
         x, y, ok = invert_table(self.table, u, v, tolerance=self.tolerance,
                                 max_iterations=self.max_iterations)
-        return _remask(mask, *self._finish(x, y, ok, u, v, "preimage on the chip"
+        return remask(mask, *self._finish(x, y, ok, u, v, "preimage on the chip"
                                            " (non-finite or off the detector)"))
 
 
@@ -147,28 +147,9 @@ class PolynomialInverse(_StepInverse):
     def evaluate(self, xc, yc):
         from ..fast.pieces import invert_polynomial
 
-        mask, xc, yc = _unmask(xc, yc, (2048.0, 1025.0))
+        mask, xc, yc = unmask(xc, yc, (2048.0, 1025.0))
         u, v, ok = invert_polynomial(self.parts, xc, yc, tolerance=self.tolerance,
                                      max_iterations=self.max_iterations)
-        return _remask(mask, *self._finish(u, v, ok, xc, yc,
+        return remask(mask, *self._finish(u, v, ok, xc, yc,
                                            "solution (non-finite or not converged)"))
 
-
-def _unmask(a, b, inside):
-    """``(mask, a, b)``: masked points (None if no input is masked) replaced by the point
-    ``inside`` (paper convention, inside the domain), so that they are not refused; their
-    outputs are masked again by :func:`_remask`."""
-    mask = masked_points(a, b)
-    a, b = np.ma.getdata(a), np.ma.getdata(b)
-    if mask is not None:
-        a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
-        a, b = np.where(mask, inside[0], a), np.where(mask, inside[1], b)
-    return mask, a, b
-
-
-def _remask(mask, x, y):
-    if mask is None:
-        return x, y
-    # NaN under the mask too: a later step (e.g. astropy's affine models) may drop the mask
-    x, y = np.where(mask, np.nan, x), np.where(mask, np.nan, y)
-    return np.ma.array(x, mask=mask), np.ma.array(y, mask=mask.copy())

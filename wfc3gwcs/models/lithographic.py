@@ -66,6 +66,28 @@ def masked_points(*arrays) -> np.ndarray | None:
     return out
 
 
+def unmask(a, b, inside: tuple[float, float]):
+    """``(mask, a, b)`` for a model's inputs: the masked points' broadcast mask (None if no
+    input is masked) and the plain data with those points replaced by ``inside`` (a point
+    of the model's domain), so that they are neither refused nor evaluated for real; put
+    the mask back on the outputs with :func:`remask`."""
+    mask = masked_points(a, b)
+    a, b = np.ma.getdata(a), np.ma.getdata(b)
+    if mask is not None:
+        a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        a, b = np.where(mask, inside[0], a), np.where(mask, inside[1], b)
+    return mask, a, b
+
+
+def remask(mask, x, y):
+    """``(x, y)`` masked where ``mask`` (from :func:`unmask`) is set, and NaN there too: a
+    later step (e.g. astropy's affine models) may drop the mask."""
+    if mask is None:
+        return x, y
+    x, y = np.where(mask, np.nan, x), np.where(mask, np.nan, y)
+    return np.ma.array(x, mask=mask), np.ma.array(y, mask=mask.copy())
+
+
 def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:
     nodes = []
     last = len(cells) - 1
@@ -275,12 +297,9 @@ class LithographicTable(Model):
             return ~((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
 
     def evaluate(self, x, y):
-        mask = masked_points(x, y)
-        x, y = np.broadcast_arrays(np.ma.getdata(x).astype(float),
-                                   np.ma.getdata(y).astype(float))
-        if mask is not None:  # masked in -> masked out; masked points are not evaluated
-            (x0, _), (y0, _) = self.grid.domain  # a point inside, not evaluated for real
-            x, y = np.where(mask, x0, x), np.where(mask, y0, y)
+        (x0, _), (y0, _) = self.grid.domain
+        mask, x, y = unmask(x, y, (x0, y0))  # masked in -> masked out, never evaluated
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         bad = self.outside(x, y)
         if bad.any() and self.bounds_error:
             i = tuple(np.argwhere(bad)[0]) if bad.ndim else ()
@@ -295,10 +314,7 @@ class LithographicTable(Model):
         if bad.any():
             vx = np.where(bad, self.fill_value, vx)
             vy = np.where(bad, self.fill_value, vy)
-        if mask is not None:  # NaN under the mask too: a later step may drop the mask
-            vx, vy = np.where(mask, np.nan, vx), np.where(mask, np.nan, vy)
-            return np.ma.array(vx, mask=mask), np.ma.array(vy, mask=mask.copy())
-        return vx, vy
+        return remask(mask, vx, vy)
 
     def __repr__(self) -> str:
         kind = "zero" if self.is_zero else "non-zero"
