@@ -32,7 +32,7 @@ from .pieces import (
     table_arrays,
 )
 
-__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair", "run_kernel",
+__all__ = ["KINDS", "FusedChain", "flat_pair", "fuse", "is_dask", "lazy_pair",
            "unfuse"]
 
 #: Chains with a kernel: the distortion chain and its inverse.
@@ -249,20 +249,20 @@ class FusedChain(CompoundModel):
     def _run_forward(self, x, y, fill):
         g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
-        bad = run_kernel(kernels.forward,
-                         (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
-                          0), (x, y), (out_x, out_y), (fill,), _NO_JAC)
+        bad = kernels.run(kernels.forward,
+                          (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
+                           0), (x, y), (out_x, out_y), (fill,), _NO_JAC)
         return out_x, out_y, bad
 
     def _run_inverse(self, X, Y, fill):
         q, p, tol, max_iter = self.inverse_params()
         g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
-        bad = run_kernel(kernels.inverse,
-                         (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
-                          0),
-                         (X, Y), (out_x, out_y),
-                         (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+        bad = kernels.run(kernels.inverse,
+                          (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                           0),
+                          (X, Y), (out_x, out_y),
+                          (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return out_x, out_y, bad
 
     def __call__(self, *args, **kwargs):
@@ -346,17 +346,6 @@ def _rebuild(kind, op, left, right, name, inverse, bbox, inputs=None, outputs=No
     if bbox is not None:
         model._user_bounding_box = bbox
     return model
-
-
-def run_kernel(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
-               jac: np.ndarray | None = None) -> int:
-    """:func:`~wfc3gwcs.fast.kernels.run`, calling the kernel directly below its
-    threading threshold (the call ``run`` makes there, without its ~2 us of set-up)."""
-    if inputs[0].size < kernels.THREAD_MIN:
-        if jac is None:
-            return int(kernel(*head, *inputs, *outputs, *tail))
-        return int(kernel(*head, *inputs, *outputs, jac, *tail))
-    return kernels.run(kernel, head, inputs, outputs, tail, jac=jac)
 
 
 def is_dask(a) -> bool:

@@ -788,6 +788,10 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
     bit-identical. Returns the kernel's count of bad points, summed.
     """
     n = inputs[0].size
+    if n < THREAD_MIN:  # the calling thread, on the arrays as given (no slicing set-up)
+        if jac is None:
+            return int(kernel(*head, *inputs, *outputs, *tail))
+        return int(kernel(*head, *inputs, *outputs, jac, *tail))
 
     def call(lo, hi):
         ins = tuple(a[lo:hi] for a in inputs)
@@ -798,7 +802,7 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
         return kernel(*head, *ins, *outs, j, *tail)
 
     parts = min(_WORKERS, n // (THREAD_MIN // 2))
-    if parts < 2 or n < THREAD_MIN:
+    if parts < 2:
         return int(call(0, n))
     bounds = np.linspace(0, n, parts + 1).astype(int)
     futures = [_pool().submit(call, int(a), int(b)) for a, b in itertools.pairwise(bounds)]

@@ -35,7 +35,6 @@ from ..fast.fused import (
     _parameter_objects,
     is_dask,
     lazy_pair,
-    run_kernel,
 )
 from ..fast.layout import stages
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
@@ -284,8 +283,8 @@ class FastWCS(WCS):
         # as gwcs: ``fill_value`` only outside the bounding box; off the chip NaN
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
-        run_kernel(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-             (out_a, out_d), (fill,), _NO_JAC)
+        kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
+                    (out_a, out_d), (fill,), _NO_JAC)
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
@@ -307,8 +306,9 @@ class FastWCS(WCS):
             box, use_box = plan.masked(box), True
         mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        run_kernel(kernels.inverse, (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
-             (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+        kernels.run(kernels.inverse,
+                    (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
+                    (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return _shaped(out_x, out_y, shape)
 
     def pixel_to_world(self, *pixel_arrays):
