@@ -36,7 +36,7 @@ import numpy as np
 from astropy.io import fits
 
 from ..conventions import CHIP_SHAPE_XY, PLATE_SCALE_MAS
-from ..solution import Solution, bundled_solution, normalize_chip, normalize_filter
+from ..solution import Solution, normalize_chip, normalize_filter
 
 __all__ = [
     "PAM_REFERENCE_PIXEL",
@@ -50,15 +50,6 @@ __all__ = [
 PAM_REFERENCE_PIXEL: tuple[int, tuple[float, float]] = (1, (2071.0, 2045.0))
 
 Units = Literal["arcsec2", "relative"]
-
-
-def _solution(filter: str, chip: int, solution: Solution | None) -> Solution:
-    if solution is None:
-        return bundled_solution(filter, chip)
-    if (normalize_filter(filter), normalize_chip(chip)) != (solution.filter, solution.chip):
-        raise ValueError(f"solution is for {solution.filter} chip {solution.chip}, not"
-                         f" {filter} chip {chip}")
-    return solution
 
 
 def distortion_jacobian(filter: str, chip: int, x, y, *, solution: Solution | None = None
@@ -88,10 +79,10 @@ def distortion_jacobian(filter: str, chip: int, x, y, *, solution: Solution | No
         used, as in its evaluation). Computed by the same compiled kernel as the forward
         model (:mod:`wfc3gwcs.fast.kernels`).
     """
-    from ..distortion import solution_model
+    from ..distortion import distortion_model
 
-    sol = _solution(filter, chip, solution)
-    chain = solution_model(sol, bounds_error=False)
+    # (refuses a solution of another filter or chip, naming both)
+    chain = distortion_model(filter, chip, solution=solution, bounds_error=False)
     jac, bad = chain.jacobian(x, y)
     if bad:
         raise ValueError(f"{bad} point(s) outside the chip or non-finite; (x, y) must be"
