@@ -21,6 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from ..fast import kernels
+from ..fast.kernels import NO_BOX, NO_JAC, NO_S, NO_T
 from ..fast.pieces import chain_jacobian, polynomial_params, readonly, table_values
 from ..models.linear import chip2_to_chip1
 from ..models.lithographic import LithographicGrid
@@ -34,10 +35,6 @@ __all__ = [
     "linear_terms_from_affine",
 ]
 
-_NO_T = np.zeros(10)
-_NO_S = np.zeros(7)
-_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
-_NO_JAC = np.empty((4, 0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,8 +72,8 @@ class Correction:
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         tx, ty = self._tables
         kernels.run(kernels.forward,
-                    (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, _NO_T,
-                     _NO_S, _NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,), jac=_NO_JAC)
+                    (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, NO_T,
+                     NO_S, NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,), jac=NO_JAC)
         return out_x.reshape(shape), out_y.reshape(shape)
 
     def table(self, x, y) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,7 @@ from astropy.modeling import CompoundModel
 
 from ..models.lithographic import masked_points
 from . import kernels
+from .kernels import NO_BOX, NO_JAC, NO_S, NO_T
 from .layout import forward_layout, inverse_layout, rebuild
 from .pieces import (
     EDGE_SLACK,
@@ -41,10 +42,6 @@ KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
 _CALL_KWARGS = {"with_bounding_box", "fill_value"}
 
 _IDENTITY = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
-_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
-_NO_T = np.zeros(10)
-_NO_S = np.zeros(7)
-_NO_JAC = np.empty((4, 0))
 
 
 def _parameter_objects(leaves) -> list:
@@ -250,8 +247,8 @@ class FusedChain(CompoundModel):
         g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         bad = kernels.run(kernels.forward,
-                          (self.forward_params(), g, tx, ty, use_table, _NO_T, _NO_S, _NO_BOX,
-                           0), (x, y), (out_x, out_y), (fill,), _NO_JAC)
+                          (self.forward_params(), g, tx, ty, use_table, NO_T, NO_S, NO_BOX,
+                           0), (x, y), (out_x, out_y), (fill,), NO_JAC)
         return out_x, out_y, bad
 
     def _run_inverse(self, X, Y, fill):
@@ -259,7 +256,7 @@ class FusedChain(CompoundModel):
         g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
         bad = kernels.run(kernels.inverse,
-                          (q, p, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                          (q, p, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                            0),
                           (X, Y), (out_x, out_y),
                           (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))

@@ -55,6 +55,10 @@ __all__ = [
     "FORWARD_JACOBIAN",
     "FORWARD_SKY",
     "INVERSE_SKY",
+    "NO_BOX",
+    "NO_JAC",
+    "NO_S",
+    "NO_T",
     "N_PARAMS",
     "USE_BOX",
     "KernelGrid",
@@ -88,6 +92,12 @@ NEWTON_CURVATURE = 1e-4
 CHUNK = 2048
 
 
+#: The one relaxation of IEEE arithmetic the kernels allow: ``a * b + c`` may be fused
+#: into one multiply-add (rounded once, so at least as exact). No reassociation, and
+#: NaN and infinity keep their meaning.
+_FMA = {"contract"}
+
+
 def _jit(func):
     """``njit`` a kernel entry point: ``nogil``, cached on disk where numba can write.
 
@@ -96,9 +106,9 @@ def _jit(func):
     the kernel is compiled in memory instead of failing at import.
     """
     try:
-        return njit(cache=True, nogil=True, error_model="numpy")(func)
+        return njit(cache=True, nogil=True, error_model="numpy", fastmath=_FMA)(func)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return njit(cache=False, nogil=True, error_model="numpy")(func)
+        return njit(cache=False, nogil=True, error_model="numpy", fastmath=_FMA)(func)
 
 
 _inline = njit(inline="always", error_model="numpy")
@@ -373,6 +383,17 @@ def _cell_nodes(xe, xs, xc, xn, xp, xk, ye, ys, yc, yn, yp, yk, tx, ty, zx, zy, 
 
 
 @_inline
+def _table_fixed_point(cell, u, v):
+    """``(u, v) - T(u, v)`` in the bilinear ``cell`` of :func:`_cell_nodes`: a first step
+    of ``(x, y) + T(x, y) = (u, v)``, as close as ``|grad T|`` times ``|T|``."""
+    x0, y0, kx, ky, a, b = cell[4], cell[5], cell[6], cell[7], cell[8], cell[9]
+    t = (u - x0) * kx
+    s = (v - y0) * ky
+    return (u - _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)[0],
+            v - _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)[0])
+
+
+@_inline
 def _newton_step(cell, x, y, u, v):
     """One Newton step of ``(x, y) + T(x, y) = (u, v)`` in the bilinear ``cell`` of
     :func:`_cell_nodes`: the step ``(sx, sy)`` to subtract."""
@@ -384,24 +405,24 @@ def _newton_step(cell, x, y, u, v):
     fx = x + lx - u
     fy = y + ly - v
     j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
-    det = j11 * j22 - j12 * j21
-    return (j22 * fx - j12 * fy) / det, (j11 * fy - j21 * fx) / det
+    inv = 1.0 / (j11 * j22 - j12 * j21)
+    return (j22 * fx - j12 * fy) * inv, (j11 * fy - j21 * fx) * inv
 
 
 # -- polynomial inverse ----------------------------------------------------------------
 
 @_inline
-def _fast_poly_inverse(p, xc, yc):
-    """Branch-free polynomial inverse: FAST_SEED_STEPS fixed-point steps, one Newton step.
+def _poly_fixed_point(p, u, v, xc, yc):
+    """One fixed-point step of ``(u, v) + P(u, v) = (xc, yc)`` (each ~15x closer)."""
+    s = (u + p[2]) * p[4]
+    t = (v + p[3]) * p[5]
+    return xc - _poly(p, 6, s, t), yc - _poly(p, 16, s, t)
 
-    Returns the solution and the squared last step; the solution is exact to ``tol`` when
-    ``NEWTON_CURVATURE * step**2 < tol`` (else the caller takes the iterative path).
-    """
-    u, v = xc, yc
-    for _ in range(FAST_SEED_STEPS):
-        s = (u + p[2]) * p[4]
-        t = (v + p[3]) * p[5]
-        u, v = xc - _poly(p, 6, s, t), yc - _poly(p, 16, s, t)
+
+@_inline
+def _poly_newton(p, u, v, xc, yc):
+    """One Newton step of ``(u, v) + P(u, v) = (xc, yc)``: the new point and the squared
+    step (the point is exact to ``tol`` when ``NEWTON_CURVATURE * step**2 < tol``)."""
     fx, fy, j11, j12, j21, j22 = _poly_residual(p, u, v, xc, yc)
     inv = 1.0 / (j11 * j22 - j12 * j21)
     sx = (j22 * fx - j12 * fy) * inv
@@ -414,9 +435,7 @@ def _slow_poly_inverse(p, xc, yc, tol, max_iter):
     # Four fixed-point steps, then Newton to convergence.
     u, v = xc, yc
     for _ in range(4):
-        s = (u + p[2]) * p[4]
-        t = (v + p[3]) * p[5]
-        u, v = xc - _poly(p, 6, s, t), yc - _poly(p, 16, s, t)
+        u, v = _poly_fixed_point(p, u, v, xc, yc)
     for _ in range(max_iter):
         fx, fy, j11, j12, j21, j22 = _poly_residual(p, u, v, xc, yc)
         det = j11 * j22 - j12 * j21
@@ -458,6 +477,22 @@ def _wrap360(a):
     elif a >= 360.0:
         a -= 360.0
     return a
+
+
+@_inline
+def _meta_to_tan(t, X, Y):
+    """Meta (paper) -> tangent plane (arcsec): shift, plate scales, conformal map."""
+    uu = (X + t[0]) * t[2]
+    vv = (Y + t[1]) * t[3]
+    return t[4] * uu + t[5] * vv + t[8], t[6] * uu + t[7] * vv + t[9]
+
+
+@_inline
+def _tan_to_meta(tinv, xi, eta):
+    """Tangent plane (arcsec) -> meta (paper): the inverse of :func:`_meta_to_tan`."""
+    uu = tinv[0] * xi + tinv[1] * eta + tinv[4]
+    vv = tinv[2] * xi + tinv[3] * eta + tinv[5]
+    return uu / tinv[8] - tinv[6], vv / tinv[9] - tinv[7]
 
 
 @_inline
@@ -507,6 +542,83 @@ def _sky_to_tan(s, alpha, delta):
     return x * _R0 / s[0], y * _R0 / s[1]
 
 
+#: Half-width (rad) of the region about the tangent point where the (de)projection uses
+#: the short series below instead of libm's atan2/atan/sin/cos (~1.1 deg; a WFC3 field is
+#: ~0.05 deg). Over it the series' first neglected terms are < 2e-20 rad, so the result
+#: is the libm one to the float64 rounding of the output (~1e-9 px on the sky).
+NEAR = 0.02
+
+
+@_inline
+def _atan_near(r):
+    # atan(r) for |r| <= NEAR, through r**9 (error < r**11 / 11)
+    r2 = r * r
+    return r * (1.0 - r2 * (1.0 / 3.0 - r2 * (0.2 - r2 * (1.0 / 7.0 - r2 * (1.0 / 9.0)))))
+
+
+@_inline
+def _sin_near(e):
+    # sin(e) for |e| <= NEAR, through e**9
+    e2 = e * e
+    return e * (1.0 - e2 * (1.0 / 6.0 - e2 * (1.0 / 120.0 - e2 * (1.0 / 5040.0
+                                                                 - e2 * (1.0 / 362880.0)))))
+
+
+@_inline
+def _versin_near(e):
+    # 1 - cos(e) for |e| <= NEAR, through e**10 (no cancellation)
+    e2 = e * e
+    return e2 * (0.5 - e2 * (1.0 / 24.0 - e2 * (1.0 / 720.0 - e2 * (1.0 / 40320.0
+                                                                    - e2 * (1.0 / 3628800.0)))))
+
+
+@_inline
+def _tan_to_sky_near(s, xi, eta):
+    """:func:`_tan_to_sky` for a native pole longitude of 180 deg, relative to the tangent
+    point: ``(alpha, delta, far)``, exact where ``far`` is 0 (else call
+    :func:`_tan_to_sky`). Branch-free, so that the compiler vectorises it.
+
+    With ``x, y`` the standard coordinates (rad) and ``den = cos d0 - y sin d0``:
+    ``alpha = a0 + atan(x / den)`` and ``delta = d0 + atan(tau)``,
+    ``tau = (y - sin d0 h) / (1 + cos d0 h)``, ``h = x**2 / (sqrt(x**2 + den**2) + den)``
+    (the classic formulas rewritten so that nothing cancels).
+    """
+    x = xi * s[0] * _D2R
+    y = eta * s[1] * _D2R
+    sd, cd = s[5], s[6]
+    den = cd - y * sd
+    h = x * x / (math.sqrt(x * x + den * den) + den)
+    r = x / den
+    tau = (y - sd * h) / (1.0 + cd * h)
+    alpha = (s[2] + _atan_near(r)) * _R0
+    alpha += 360.0 * (alpha < 0.0) - 360.0 * (alpha >= 360.0)
+    far = (den <= 0.0) | (abs(r) > NEAR) | (abs(tau) > NEAR)
+    return alpha, (s[3] + _atan_near(tau)) * _R0, far
+
+
+@_inline
+def _sky_to_tan_near(s, alpha, delta):
+    """:func:`_sky_to_tan` for a native pole longitude of 180 deg, relative to the tangent
+    point: ``(xi, eta, far)``, exact where ``far`` is 0 (else call :func:`_sky_to_tan`).
+    Branch-free.
+
+    With ``a = alpha - a0`` (wrapped to +-pi), ``e = delta - d0``, ``va = 1 - cos a``:
+    ``cos delta sin a / w`` and ``(sin d0 cos d0 cos e va + sin e (1 - sin d0**2 va)) / w``,
+    ``w = cos e (1 - cos d0**2 va) + sin d0 cos d0 sin e va``.
+    """
+    a = alpha * _D2R - s[2]
+    a += 2.0 * math.pi * ((a < -math.pi) * 1.0 - (a > math.pi) * 1.0)
+    e = delta * _D2R - s[3]
+    sd, cd = s[5], s[6]
+    se, ce = _sin_near(e), 1.0 - _versin_near(e)
+    sa, va = _sin_near(a), _versin_near(a)
+    num = sd * cd * ce * va + se * (1.0 - sd * sd * va)
+    w = ce * (1.0 - cd * cd * va) + sd * cd * se * va
+    f = _R0 / w
+    far = (abs(a) > NEAR) | (abs(e) > NEAR)
+    return (cd * ce - sd * se) * sa * f / s[0], num * f / s[1], far
+
+
 # -- the two kernels -------------------------------------------------------------------
 
 def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, fill):
@@ -515,7 +627,9 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     Points off the chip, non-finite, or (with USE_BOX) outside ``box`` get ``fill`` in
     both outputs; returns their count. FORWARD_JACOBIAN also writes d(X, Y)/d(x, y) into
     ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
-    ``(dxt, dyt)`` instead of the meta position.
+    ``(dxt, dyt)`` instead of the meta position. Per chunk of CHUNK points: the chip check
+    and the table per point, then branch-free passes (vectorised by the compiler) for the
+    polynomial, the affine maps and the sky, then the few points that need more.
     """
     x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
     x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
@@ -527,83 +641,219 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
+    near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     want_jac = (mode & FORWARD_JACOBIAN) != 0
     delta = (mode & FORWARD_DELTA) != 0
     x_zlo, x_zhi, y_zlo, y_zhi = g.x_zone_lo, g.x_zone_hi, g.y_zone_lo, g.y_zone_hi
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
     kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
     a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    n = x.size
+    u = np.empty(min(CHUNK, n))
+    v = np.empty(min(CHUNK, n))
+    good = np.empty(min(CHUNK, n), dtype=np.bool_)
+    far = np.empty(min(CHUNK, n), dtype=np.bool_)
+    dt = np.empty((4, min(CHUNK, n) if want_jac else 0))  # the table's Jacobian
     bad = 0
-    for i in range(x.size):
-        xi_, yi_ = x[i], y[i]
-        xp = xi_ + p[0]
-        yp = yi_ + p[1]
-        ok = xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi
-        if use_box:
-            ok = ok and xi_ >= box[0] and xi_ <= box[1] and yi_ >= box[2] and yi_ <= box[3]
-        if not ok:
-            out_a[i] = fill
-            out_b[i] = fill
+    for lo in range(0, n, CHUNK):
+        m = min(CHUNK, n - lo)
+        # views of the chunk: indexing them by k (not the arrays by lo + k, which numba
+        # wraps if negative) lets the compiler vectorise the loops below
+        xs, ys, oa, ob = x[lo:lo + m], y[lo:lo + m], out_a[lo:lo + m], out_b[lo:lo + m]
+        jc = jac[:, lo:lo + m] if want_jac else jac
+        nbad = 0
+        for k in range(m):
+            xi_, yi_ = xs[k], ys[k]
+            xp = xi_ + p[0]
+            yp = yi_ + p[1]
+            ok = xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi
+            if use_box:
+                ok = ok and xi_ >= box[0] and xi_ <= box[1] and yi_ >= box[2] and yi_ <= box[3]
+            good[k] = ok
+            if not ok:
+                u[k] = 0.0  # harmless numbers for the passes below; filled at the end
+                v[k] = 0.0
+                nbad += 1
+                continue
+            dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            if use_table:
+                # The cell of the previous point is reused while points stay in it (a grid
+                # of points stays ~100 points in each): the same nodes, the same numbers.
+                if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
+                    zx = _zone(x_l, x_b, fr[0], fr[1], upx, xp)
+                    zy = _zone(y_l, y_b, fr[2], fr[3], upy, yp)
+                    i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, xp)
+                    j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, yp)
+                    cx_lo, cx_hi = _cell_range(x_n, x_s, x_c, x_zlo, x_zhi, zx, i0)
+                    cy_lo, cy_hi = _cell_range(y_n, y_s, y_c, y_zlo, y_zhi, zy, j0)
+                    kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
+                    x0, y0 = x_n[i0], y_n[j0]
+                    a00, a01, a10, a11 = _corners(tx, i0, j0)
+                    b00, b01, b10, b11 = _corners(ty, i0, j0)
+                tt = (xp - x0) * kx
+                ss = (yp - y0) * ky
+                dxt, lxx, lxy = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)
+                dyt, lyx, lyy = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)
+            if delta:
+                oa[k] = dxt
+                ob[k] = dyt
             if want_jac:
-                for r in range(4):
-                    jac[r, i] = fill
-            bad += 1
-            continue
-        dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        if use_table:
-            # The cell of the previous point is reused while points stay in it (a grid
-            # of points stays ~100 points in each): the same nodes, the same numbers.
-            if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
-                zx = _zone(x_l, x_b, fr[0], fr[1], upx, xp)
-                zy = _zone(y_l, y_b, fr[2], fr[3], upy, yp)
-                i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, xp)
-                j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, yp)
-                cx_lo, cx_hi = _cell_range(x_n, x_s, x_c, x_zlo, x_zhi, zx, i0)
-                cy_lo, cy_hi = _cell_range(y_n, y_s, y_c, y_zlo, y_zhi, zy, j0)
-                kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
-                x0, y0 = x_n[i0], y_n[j0]
-                a00, a01, a10, a11 = _corners(tx, i0, j0)
-                b00, b01, b10, b11 = _corners(ty, i0, j0)
-            tt = (xp - x0) * kx
-            ss = (yp - y0) * ky
-            dxt, lxx, lxy = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)
-            dyt, lyx, lyy = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)
-        if delta:
-            out_a[i] = dxt
-            out_b[i] = dyt
-            continue
-        u = xp + dxt
-        v = yp + dyt
-        xc, yc = _poly_step(p, u, v)
-        x1 = p[26] * xc + p[27] * yc + p[30]
-        y1 = p[28] * xc + p[29] * yc + p[31]
-        X = p[32] * x1 + p[33] * y1 + p[36]
-        Y = p[34] * x1 + p[35] * y1 + p[37]
+                dt[0, k], dt[1, k], dt[2, k], dt[3, k] = lxx, lxy, lyx, lyy
+            u[k] = xp + dxt
+            v[k] = yp + dyt
         if want_jac:
-            # J = A2 A1 (I + dP) (I + dT)
-            _, _, c11, c12, c21, c22 = _poly_residual(p, u, v, 0.0, 0.0)
-            d11 = c11 * (1.0 + lxx) + c12 * lyx
-            d12 = c11 * lxy + c12 * (1.0 + lyy)
-            d21 = c21 * (1.0 + lxx) + c22 * lyx
-            d22 = c21 * lxy + c22 * (1.0 + lyy)
-            e11 = p[26] * d11 + p[27] * d21
-            e12 = p[26] * d12 + p[27] * d22
-            e21 = p[28] * d11 + p[29] * d21
-            e22 = p[28] * d12 + p[29] * d22
-            jac[0, i] = p[32] * e11 + p[33] * e21
-            jac[1, i] = p[32] * e12 + p[33] * e22
-            jac[2, i] = p[34] * e11 + p[35] * e21
-            jac[3, i] = p[34] * e12 + p[35] * e22
-        if sky:
-            uu = (X + t[0]) * t[2]
-            vv = (Y + t[1]) * t[3]
-            xi = t[4] * uu + t[5] * vv + t[8]
-            eta = t[6] * uu + t[7] * vv + t[9]
-            out_a[i], out_b[i] = _tan_to_sky(s, xi, eta)
-        else:
-            out_a[i] = X
-            out_b[i] = Y
+            for k in range(m):
+                # J = A2 A1 (I + dP) (I + dT)
+                _, _, c11, c12, c21, c22 = _poly_residual(p, u[k], v[k], 0.0, 0.0)
+                lxx, lxy, lyx, lyy = dt[0, k], dt[1, k], dt[2, k], dt[3, k]
+                d11 = c11 * (1.0 + lxx) + c12 * lyx
+                d12 = c11 * lxy + c12 * (1.0 + lyy)
+                d21 = c21 * (1.0 + lxx) + c22 * lyx
+                d22 = c21 * lxy + c22 * (1.0 + lyy)
+                e11 = p[26] * d11 + p[27] * d21
+                e12 = p[26] * d12 + p[27] * d22
+                e21 = p[28] * d11 + p[29] * d21
+                e22 = p[28] * d12 + p[29] * d22
+                jc[0, k] = p[32] * e11 + p[33] * e21
+                jc[1, k] = p[32] * e12 + p[33] * e22
+                jc[2, k] = p[34] * e11 + p[35] * e21
+                jc[3, k] = p[34] * e12 + p[35] * e22
+        if not delta:
+            # branch-free: the polynomial and the two affine maps
+            for k in range(m):
+                xc, yc = _poly_step(p, u[k], v[k])
+                x1 = p[26] * xc + p[27] * yc + p[30]
+                y1 = p[28] * xc + p[29] * yc + p[31]
+                u[k] = p[32] * x1 + p[33] * y1 + p[36]
+                v[k] = p[34] * x1 + p[35] * y1 + p[37]
+            if not sky:
+                for k in range(m):
+                    oa[k] = u[k]
+                    ob[k] = v[k]
+            else:
+                nfar = m
+                if near:
+                    nfar = 0
+                    for k in range(m):  # branch-free
+                        xi, eta = _meta_to_tan(t, u[k], v[k])
+                        oa[k], ob[k], f = _tan_to_sky_near(s, xi, eta)
+                        far[k] = f
+                        nfar += f
+                for k in range(m if nfar else 0):
+                    if far[k] or not near:
+                        xi, eta = _meta_to_tan(t, u[k], v[k])
+                        oa[k], ob[k] = _tan_to_sky(s, xi, eta)
+        for k in range(m if nbad else 0):
+            if not good[k]:
+                oa[k] = fill
+                ob[k] = fill
+                if want_jac:
+                    for r in range(4):
+                        jc[r, k] = fill
+        bad += nbad
     return bad
+
+
+def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_slack, xc, yc,
+                   u, v, poly_done):
+    """The inverse of one point the branch-free passes of :func:`_inverse` left: the
+    polynomial's from (xc, yc) by Newton to convergence (unless ``poly_done``: then
+    (u, v) is its solution), then the table's in every zone within ``reach``. Returns
+    ``(x, y, ok)`` (paper convention, before the chip check).
+
+    A function of its own (not inlined): it runs for few points, and compiling it once
+    apart from the kernel keeps the kernel small (issue 13's first use). Its arrays'
+    reference counts cost some 50 atomic updates a call.
+    """
+    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
+    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
+    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
+    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
+    upx, upy = g.upper[0] != 0, g.upper[1] != 0
+    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
+    czx, czy = -1, -1  # the zones of the cell in use: none yet
+    zero4 = (0.0, 0.0, 0.0, 0.0)
+    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
+    ok = True
+    if not poly_done:
+        ok = math.isfinite(xc) and math.isfinite(yc)
+        if ok:
+            u, v, ok = _slow_poly_inverse(p, xc, yc, tol, max_iter)
+    if ok and use_table:
+        # The table step: (x, y) with (x, y) + T(x, y) = (u, v).
+        #
+        # Each zone within ``reach`` of (u, v) is tried, the zones owning the lines
+        # first; the first solution inside its own zone is returned. In a gap (no
+        # preimage: the table jumps away from the line on both sides) the mean of
+        # the one-sided solutions is returned. In each zone: Newton from (u, v); a
+        # step that stays inside one bilinear cell leaves an error below
+        # ``curv |step|**2`` (table_curvature), so the iteration stops as soon as
+        # that is below ``tol`` (or the step itself is); the cell's nodes are
+        # reloaded only when the iterate leaves it.
+        ok = abs(u) < 1e15 and abs(v) < 1e15  # far off any chip, or infinite
+        zx_lo = _zone(x_l, x_b, fr[0], fr[1], upx, u - reach)
+        zx_hi = _zone(x_l, x_b, fr[0], fr[1], upx, u + reach)
+        zy_lo = _zone(y_l, y_b, fr[2], fr[3], upy, v - reach)
+        zy_hi = _zone(y_l, y_b, fr[2], fr[3], upy, v + reach)
+        zx_a, zx_b = (zx_hi, zx_lo) if upx else (zx_lo, zx_hi)
+        zy_a, zy_b = (zy_hi, zy_lo) if upy else (zy_lo, zy_hi)
+        single = zx_a == zx_b and zy_a == zy_b
+        sx_sum, sy_sum, cnt, found = 0.0, 0.0, 0, False
+        for combo in range(4 if ok else 0):
+            zx = zx_a if combo < 2 else zx_b
+            zy = zy_a if combo % 2 == 0 else zy_b
+            if (combo == 1 or combo == 3) and zy_a == zy_b:
+                continue
+            if combo >= 2 and zx_a == zx_b:
+                continue
+            xs, ys = u, v
+            # the last point's cell is reused if this one starts in it (grids)
+            if not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
+                    and ys >= cell[2] and ys < cell[3]):
+                cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                   y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                czx, czy = zx, zy
+            conv = False
+            for _ in range(max_iter):
+                sx, sy = _newton_step(cell, xs, ys, u, v)
+                xs -= sx
+                ys -= sy
+                if not (math.isfinite(sx) and math.isfinite(sy)):
+                    break
+                if abs(sx) < tol and abs(sy) < tol:
+                    conv = True
+                    break
+                if (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
+                        and ys < cell[3]):
+                    if curv * (sx * sx + sy * sy) < tol:
+                        conv = True
+                        break
+                else:  # left the cell: load the new one
+                    cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                       y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                    czx, czy = zx, zy
+            if not conv:
+                continue
+            if single:  # one zone within reach: its solution is the preimage
+                u, v, found = xs, ys, True
+                break
+            xs, inx = _snap(x_e[zx], x_e[zx + 1], zx == 0, zx == x_e.size - 2, xs,
+                            zone_slack, upx)
+            ys, iny = _snap(y_e[zy], y_e[zy + 1], zy == 0, zy == y_e.size - 2, ys,
+                            zone_slack, upy)
+            if inx and iny:
+                u, v, found = xs, ys, True
+                break
+            sx_sum += xs
+            sy_sum += ys
+            cnt += 1
+        if not found and cnt:
+            u, v, found = sx_sum / cnt, sy_sum / cnt, True
+        ok = found
+    return u, v, ok
+
+
+_inverse_point_c = None  # the compiled _inverse_point (set with the kernels, below)
 
 
 def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
@@ -612,9 +862,10 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
 
     Points with no preimage on the chip (non-finite, off the detector, not converged) or,
     with USE_BOX, outside ``box`` get ``fill``; returns their count. Per chunk of CHUNK
-    points: a branch-free pass of the polynomial inverse (vectorised by the compiler),
-    then per point the iterative path where that did not converge, the table inverse and
-    the chip check.
+    points, branch-free passes (vectorised by the compiler): the sky near the tangent
+    point, the polynomial inverse, the table inverse inside one cell of one zone, the
+    output; then, per point, the few that need more (far from the tangent point, the
+    iterative polynomial path, near a line or a node of the table).
     """
     x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
     x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
@@ -625,142 +876,192 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
+    b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
+    if not use_box:
+        b0, b1, b2, b3 = -np.inf, np.inf, -np.inf, np.inf
     sky = (mode & INVERSE_SKY) != 0
+    near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     n = a_in.size
-    czx, czy = -1, -1  # the zones of the cell in use: none yet
     zero4 = (0.0, 0.0, 0.0, 0.0)
-    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
-    xc = np.empty(CHUNK)
-    yc = np.empty(CHUNK)
-    u0 = np.empty(CHUNK)
-    v0 = np.empty(CHUNK)
-    s2 = np.empty(CHUNK)
+    # the cell of the table pass (empty, like _cell_nodes) and where a start point may
+    # reuse it
+    tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
+    sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
+    c = min(CHUNK, n)
+    xc = np.empty(c)
+    yc = np.empty(c)
+    u0 = np.empty(c)
+    v0 = np.empty(c)
+    s2 = np.empty(c)
+    xt = np.empty(c)
+    yt = np.empty(c)
+    slow = np.empty(c, dtype=np.bool_)
+    keep = np.empty(c, dtype=np.bool_)
     bad = 0
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
-        if sky:  # sky -> meta first, in a loop of its own (it branches)
-            for k in range(m):
-                xi, eta = _sky_to_tan(s, a_in[lo + k], b_in[lo + k])
-                uu = tinv[0] * xi + tinv[1] * eta + tinv[4]
-                vv = tinv[2] * xi + tinv[3] * eta + tinv[5]
-                xc[k] = uu / tinv[8] - tinv[6]
-                yc[k] = vv / tinv[9] - tinv[7]
+        # views of the chunk, indexed by k (see _forward)
+        ai, bi, ox, oy = a_in[lo:lo + m], b_in[lo:lo + m], out_x[lo:lo + m], out_y[lo:lo + m]
+        if sky:  # sky -> meta
+            nfar = m
+            if near:
+                nfar = 0
+                for k in range(m):  # branch-free
+                    xi, eta, f = _sky_to_tan_near(s, ai[k], bi[k])
+                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
+                    slow[k] = f
+                    nfar += f
+            for k in range(m if nfar else 0):
+                if not near or slow[k]:
+                    xi, eta = _sky_to_tan(s, ai[k], bi[k])
+                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
         else:
             for k in range(m):
-                xc[k] = a_in[lo + k]
-                yc[k] = b_in[lo + k]
-        # branch-free, so that the compiler vectorises it across points
+                xc[k] = ai[k]
+                yc[k] = bi[k]
+        # branch-free, step by step over the chunk (each step's points are independent,
+        # so they pipeline): the two affine maps, then the polynomial inverse --
+        # FAST_SEED_STEPS fixed-point steps and one Newton step; exact to ``tol`` where
+        # ``NEWTON_CURVATURE * step**2 < tol``, else the per-point path below
         for k in range(m):
             A, B = xc[k], yc[k]
             x1 = q[0] * A + q[1] * B + q[4]
             y1 = q[2] * A + q[3] * B + q[5]
-            a = q[6] * x1 + q[7] * y1 + q[10]
-            b = q[8] * x1 + q[9] * y1 + q[11]
-            xc[k] = a
-            yc[k] = b
-            u0[k], v0[k], s2[k] = _fast_poly_inverse(p, a, b)
+            xc[k] = u0[k] = q[6] * x1 + q[7] * y1 + q[10]
+            yc[k] = v0[k] = q[8] * x1 + q[9] * y1 + q[11]
+        for _ in range(FAST_SEED_STEPS):
+            for k in range(m):
+                u0[k], v0[k] = _poly_fixed_point(p, u0[k], v0[k], xc[k], yc[k])
         for k in range(m):
-            i = lo + k
-            ok = True
-            xo, yo = 0.0, 0.0
+            u0[k], v0[k], s2[k] = _poly_newton(p, u0[k], v0[k], xc[k], yc[k])
+        # the table inverse where (u, v) is farther than ``reach`` from the lines of its
+        # zone (so the preimage is in that zone) and the preimage in the cell of (u, v):
+        # two Newton steps in that cell (see table_curvature); the cell is reused while
+        # points start inside it (grids). The rest: the per-point path below.
+        nslow = 0
+        for k in range(m):
             u, v = u0[k], v0[k]
-            if not (NEWTON_CURVATURE * s2[k] < tol):
-                ok = math.isfinite(xc[k]) and math.isfinite(yc[k])
-                if ok:
-                    u, v, ok = _slow_poly_inverse(p, xc[k], yc[k], tol, max_iter)
-            if ok and use_table:
-                # The table step: (x, y) with (x, y) + T(x, y) = (u, v). Written here, not
-                # in a helper: an array handed to a helper with branches costs two atomic
-                # reference-count updates per point (see _zone).
-                #
-                # Each zone within ``reach`` of (u, v) is tried, the zones owning the lines
-                # first; the first solution inside its own zone is returned. In a gap (no
-                # preimage: the table jumps away from the line on both sides) the mean of
-                # the one-sided solutions is returned. In each zone: Newton from (u, v); a
-                # step that stays inside one bilinear cell leaves an error below
-                # ``curv |step|**2`` (table_curvature), so the iteration stops as soon as
-                # that is below ``tol`` (or the step itself is); the cell's nodes are
-                # reloaded only when the iterate leaves it.
-                ok = abs(u) < 1e15 and abs(v) < 1e15  # far off any chip, or infinite
-                zx_lo = _zone(x_l, x_b, fr[0], fr[1], upx, u - reach)
-                zx_hi = _zone(x_l, x_b, fr[0], fr[1], upx, u + reach)
-                zy_lo = _zone(y_l, y_b, fr[2], fr[3], upy, v - reach)
-                zy_hi = _zone(y_l, y_b, fr[2], fr[3], upy, v + reach)
-                zx_a, zx_b = (zx_hi, zx_lo) if upx else (zx_lo, zx_hi)
-                zy_a, zy_b = (zy_hi, zy_lo) if upy else (zy_lo, zy_hi)
-                single = zx_a == zx_b and zy_a == zy_b
-                sx_sum, sy_sum, cnt, found = 0.0, 0.0, 0, False
-                for combo in range(4 if ok else 0):
-                    zx = zx_a if combo < 2 else zx_b
-                    zy = zy_a if combo % 2 == 0 else zy_b
-                    if (combo == 1 or combo == 3) and zy_a == zy_b:
+            done = NEWTON_CURVATURE * s2[k] < tol
+            if use_table and done:
+                if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
+                    if not (abs(u) < 1e15 and abs(v) < 1e15):
+                        slow[k] = True
+                        nslow += 1
                         continue
-                    if combo >= 2 and zx_a == zx_b:
+                    zx = _zone(x_l, x_b, fr[0], fr[1], upx, u)
+                    zy = _zone(y_l, y_b, fr[2], fr[3], upy, v)
+                    tcell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c, y_n,
+                                       y_p, y_k, tx, ty, zx, zy, u, v)
+                    # where a start point may reuse the cell: inside it, beyond reach
+                    sx_lo = max(tcell[0], x_l[zx] + reach)
+                    sx_hi = min(tcell[1], x_l[zx + 1] - reach)
+                    sy_lo = max(tcell[2], y_l[zy] + reach)
+                    sy_hi = min(tcell[3], y_l[zy + 1] - reach)
+                    if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
+                        sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
+                        slow[k] = True
+                        nslow += 1
                         continue
-                    xs, ys = u, v
-                    # the last point's cell is reused if this one starts in it (grids)
-                    if not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
-                            and ys >= cell[2] and ys < cell[3]):
-                        cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
-                                           y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
-                        czx, czy = zx, zy
-                    conv = False
-                    for _ in range(max_iter):
-                        sx, sy = _newton_step(cell, xs, ys, u, v)
-                        xs -= sx
-                        ys -= sy
-                        if not (math.isfinite(sx) and math.isfinite(sy)):
-                            break
-                        if abs(sx) < tol and abs(sy) < tol:
-                            conv = True
-                            break
-                        if (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
-                                and ys < cell[3]):
-                            if curv * (sx * sx + sy * sy) < tol:
-                                conv = True
-                                break
-                        else:  # left the cell: load the new one
-                            cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
-                                               y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
-                            czx, czy = zx, zy
-                    if not conv:
-                        continue
-                    if single:  # one zone within reach: its solution is the preimage
-                        u, v, found = xs, ys, True
-                        break
-                    xs, inx = _snap(x_e[zx], x_e[zx + 1], zx == 0, zx == x_e.size - 2, xs,
-                                    zone_slack, upx)
-                    ys, iny = _snap(y_e[zy], y_e[zy + 1], zy == 0, zy == y_e.size - 2, ys,
-                                    zone_slack, upy)
-                    if inx and iny:
-                        u, v, found = xs, ys, True
-                        break
-                    sx_sum += xs
-                    sy_sum += ys
-                    cnt += 1
-                if not found and cnt:
-                    u, v, found = sx_sum / cnt, sy_sum / cnt, True
-                ok = found
+                # a fixed-point step (|grad T| ~ 1e-3: to ~1e-4 px), then Newton
+                x, y = _table_fixed_point(tcell, u, v)
+                dx, dy = _newton_step(tcell, x, y, u, v)
+                x -= dx
+                y -= dy
+                done = ((curv * (dx * dx + dy * dy) < tol
+                         or (abs(dx) < tol and abs(dy) < tol))
+                        and x > tcell[0] and x < tcell[1] and y > tcell[2] and y < tcell[3])
+                xt[k] = x
+                yt[k] = y
+            slow[k] = not done
+            nslow += not done
+        if not use_table:
+            xt[:m] = u0[:m]
+            yt[:m] = v0[:m]
+        nfill = 0
+        for k in range(m):
+            u, v = xt[k], yt[k]
+            inside = ((u >= x_lo - edge_slack) & (u <= x_hi + edge_slack)
+                      & (v >= y_lo - edge_slack) & (v <= y_hi + edge_slack))
+            xo = min(max(u, x_lo), x_hi) - p[0]
+            yo = min(max(v, y_lo), y_hi) - p[1]
+            ox[k] = xo
+            oy[k] = yo
+            keep[k] = inside & (xo >= b0) & (xo <= b1) & (yo >= b2) & (yo <= b3)
+            nfill += (not keep[k]) & (not slow[k])
+        for k in range(m if nfill else 0):
+            if not keep[k] and not slow[k]:
+                ox[k] = fill
+                oy[k] = fill
+        bad += nfill
+        for k in range(m if nslow else 0):
+            if not slow[k]:
+                continue
+            u, v, ok = _inverse_point_c(p, g, tx, ty, use_table, reach, curv, tol, max_iter,
+                                        zone_slack, xc[k], yc[k], u0[k], v0[k],
+                                        NEWTON_CURVATURE * s2[k] < tol)
+            xo, yo = 0.0, 0.0
             if ok:
                 ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
                       and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
             if ok:
                 xo = min(max(u, x_lo), x_hi) - p[0]
                 yo = min(max(v, y_lo), y_hi) - p[1]
-                if use_box:
-                    ok = xo >= box[0] and xo <= box[1] and yo >= box[2] and yo <= box[3]
+                ok = xo >= b0 and xo <= b1 and yo >= b2 and yo <= b3
             if ok:
-                out_x[i] = xo
-                out_y[i] = yo
+                ox[k] = xo
+                oy[k] = yo
             else:
-                out_x[i] = fill
-                out_y[i] = fill
+                ox[k] = fill
+                oy[k] = fill
                 bad += 1
     return bad
 
 
+_inverse_point_c = _jit(_inverse_point)
 forward = _jit(_forward)
 inverse = _jit(_inverse)
+
+#: Placeholders for the kernels' optional array arguments: no box, no tangent-plane or sky
+#: step, no Jacobian.
+NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
+NO_T = np.zeros(10)
+NO_S = np.zeros(7)
+NO_JAC = np.empty((4, 0))
+for _a in (NO_BOX, NO_T, NO_S):  # NO_JAC, an output, stays writeable (it has no elements)
+    _a.flags.writeable = False
+
+
+def _signatures() -> dict:
+    """The one signature each kernel is compiled for.
+
+    Parameter vectors, tables, boxes and inputs are typed read-only (numba passes a
+    writeable array to a read-only parameter without compiling again), outputs writeable,
+    the Jacobian of any layout (a slice of rows of a chunk). Compiling only these -- not
+    one variant per combination of writeable flags the callers happen to pass -- halves
+    the first use (issue 13).
+    """
+    from numba import typeof, types
+
+    vec = types.Array(types.float64, 1, "C", readonly=True)
+    tab = types.Array(types.float64, 2, "C", readonly=True)
+    out = types.Array(types.float64, 1, "C")
+    jac = types.Array(types.float64, 2, "A")
+    grid = typeof(unbounded_grid())
+    f8, i8, b1 = types.float64, types.int64, types.boolean
+    return {
+        forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, vec, vec, out, out, jac, f8),
+        inverse: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, vec, vec, out,
+                  out, f8, f8, i8, f8, f8),
+    }
+
+
+def _ready(kernel) -> None:
+    """Compile (or load from the cache) ``kernel``'s one signature, then stop numba from
+    compiling others: a call whose arguments do not convert to it raises ``TypeError``."""
+    if kernel.signatures and not kernel._can_compile:
+        return
+    kernel.compile(_signatures()[kernel])
+    kernel.disable_compile()
 
 #: Inputs of at least this many points are split over the thread pool.
 THREAD_MIN: int = 4096
@@ -787,6 +1088,8 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
     Each point is computed by the same compiled code either way, so results are
     bit-identical. Returns the kernel's count of bad points, summed.
     """
+    if kernel._can_compile:
+        _ready(kernel)
     n = inputs[0].size
     if n < THREAD_MIN:  # the calling thread, on the arrays as given (no slicing set-up)
         if jac is None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..conventions import POLY_CENTRE, POLY_NORM
 from . import kernels
+from .kernels import NO_BOX, NO_JAC, NO_S, NO_T
 
 __all__ = [
     "EDGE_SLACK",
@@ -41,10 +42,6 @@ EDGE_SLACK: float = 1e-7
 #: An affine map (m00 m01 m10 m11 t0 t1) that does nothing.
 IDENTITY_AFFINE: tuple[float, ...] = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
 
-_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
-_NO_T = np.zeros(10)
-_NO_S = np.zeros(7)
-_NO_JAC = np.empty((4, 0))
 
 def readonly(a) -> np.ndarray:
     """``a`` as a C-contiguous float64 array flagged read-only (a view if it already is
@@ -153,8 +150,8 @@ def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
     out_x, out_y = np.empty_like(x), np.empty_like(y)
     tx, ty = readonly(table_x), readonly(table_y)
     kernels.run(kernels.forward,
-                (_ZERO_P, grid.kernel_arrays, tx, ty, True, _NO_T, _NO_S, _NO_BOX,
-                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,), jac=_NO_JAC)
+                (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
+                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,), jac=NO_JAC)
     return out_x.reshape(shape), out_y.reshape(shape)
 
 
@@ -165,7 +162,7 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     out_x, out_y = np.empty_like(u), np.empty_like(v)
     g, tx, ty, use_table, reach, curv = table_arrays(table)
     kernels.run(kernels.inverse,
-                (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, _NO_T, _NO_S, _NO_BOX,
+                (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                  0),
                 (u, v), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
@@ -182,7 +179,7 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
     kernels.run(kernels.inverse,
                 (inverse_affines(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
-                 0.0, _NO_T, _NO_S, _NO_BOX, 0),
+                 0.0, NO_T, NO_S, NO_BOX, 0),
                 (xc, yc), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
@@ -205,6 +202,6 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     jac = np.empty((4, x.size))
     bad = kernels.run(kernels.forward,
                       (p, grid.kernel_arrays, readonly(table_x), readonly(table_y),
-                       use_table, _NO_T, _NO_S, _NO_BOX, kernels.FORWARD_JACOBIAN),
+                       use_table, NO_T, NO_S, NO_BOX, kernels.FORWARD_JACOBIAN),
                       (x, y), (out_x, out_y), (np.nan,), jac=jac)
     return tuple(j.reshape(shape) for j in jac), bad

@@ -36,14 +36,13 @@ from ..fast.fused import (
     is_dask,
     lazy_pair,
 )
+from ..fast.kernels import NO_BOX, NO_JAC
 from ..fast.layout import stages
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
 from .frames import FRAME_NAMES
 
 __all__ = ["FastWCS"]
 
-_NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
-_NO_JAC = np.empty((4, 0))
 
 
 def _plain(args) -> bool:
@@ -251,7 +250,7 @@ class FastWCS(WCS):
 
     def _box(self, with_bounding_box: bool):
         if not with_bounding_box:
-            return _NO_BOX, False
+            return NO_BOX, False
         # gwcs keeps the bounding box on the first step's transform; a new box is a new
         # object there, so the box is recomputed only when that object changes.
         stored = self._pipeline[0].transform._user_bounding_box
@@ -260,7 +259,7 @@ class FastWCS(WCS):
             return cached[1], cached[2]
         bbox = self.bounding_box
         if bbox is None:
-            box, use = _NO_BOX, False
+            box, use = NO_BOX, False
         else:
             (x0, x1), (y0, y1) = bbox.bounding_box(order="F")
             box, use = np.array([x0, x1, y0, y1], dtype=float), True
@@ -284,7 +283,7 @@ class FastWCS(WCS):
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
         kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-                    (out_a, out_d), (fill,), _NO_JAC)
+                    (out_a, out_d), (fill,), NO_JAC)
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
