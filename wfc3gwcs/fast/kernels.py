@@ -807,14 +807,15 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
             if combo >= 2 and zx_a == zx_b:
                 continue
             xs, ys = u, v
-            # the last point's cell is reused if this one starts in it (grids)
-            if not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
-                    and ys >= cell[2] and ys < cell[3]):
-                cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
-                                   y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
-                czx, czy = zx, zy
+            # the cell in use is kept while the iterate stays in it
+            load = not (zx == czx and zy == czy and xs >= cell[0] and xs < cell[1]
+                        and ys >= cell[2] and ys < cell[3])
             conv = False
             for _ in range(max_iter):
+                if load:
+                    cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
+                                       y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                    czx, czy = zx, zy
                 sx, sy = _newton_step(cell, xs, ys, u, v)
                 xs -= sx
                 ys -= sy
@@ -823,15 +824,11 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
                 if abs(sx) < tol and abs(sy) < tol:
                     conv = True
                     break
-                if (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
-                        and ys < cell[3]):
-                    if curv * (sx * sx + sy * sy) < tol:
-                        conv = True
-                        break
-                else:  # left the cell: load the new one
-                    cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
-                                       y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
-                    czx, czy = zx, zy
+                load = not (xs >= cell[0] and xs < cell[1] and ys >= cell[2]
+                            and ys < cell[3])  # left the cell: load the new one
+                if not load and curv * (sx * sx + sy * sy) < tol:
+                    conv = True
+                    break
             if not conv:
                 continue
             if single:  # one zone within reach: its solution is the preimage
