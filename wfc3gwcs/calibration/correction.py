@@ -21,7 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from ..fast import kernels
-from ..fast.kernels import NO_BOX, NO_JAC, NO_S, NO_T
+from ..fast.kernels import NO_BOX, NO_S, NO_T
 from ..fast.pieces import chain_jacobian, polynomial_params, readonly, table_values
 from ..models.linear import chip2_to_chip1
 from ..models.lithographic import LithographicGrid
@@ -73,7 +73,7 @@ class Correction:
         tx, ty = self._tables
         kernels.run(kernels.forward,
                     (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, NO_T,
-                     NO_S, NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,), jac=NO_JAC)
+                     NO_S, NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,))
         return out_x.reshape(shape), out_y.reshape(shape)
 
     def table(self, x, y) -> tuple[np.ndarray, np.ndarray]:

@@ -23,7 +23,7 @@ from astropy.modeling import CompoundModel
 
 from ..models.lithographic import masked_points
 from . import kernels
-from .kernels import NO_BOX, NO_JAC, NO_S, NO_T
+from .kernels import NO_BOX, NO_S, NO_T
 from .layout import forward_layout, inverse_layout, rebuild
 from .pieces import (
     EDGE_SLACK,
@@ -248,7 +248,7 @@ class FusedChain(CompoundModel):
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         bad = kernels.run(kernels.forward,
                           (self.forward_params(), g, tx, ty, use_table, NO_T, NO_S, NO_BOX,
-                           0), (x, y), (out_x, out_y), (fill,), NO_JAC)
+                           0), (x, y), (out_x, out_y), (fill,))
         return out_x, out_y, bad
 
     def _run_inverse(self, X, Y, fill):

@@ -1,8 +1,8 @@
 """The numerics of the solution, written once: compiled (numba) kernels.
 
-Every path evaluates the Bellini et al. (2011) solution through the two kernels of this
-module -- :func:`forward` (detector -> meta, optionally -> sky, optionally with the
-Jacobian) and :func:`inverse` (meta or sky -> detector) -- or through the pieces they are
+Every path evaluates the Bellini et al. (2011) solution through the kernels of this
+module -- :func:`forward` (detector -> meta, optionally -> sky), :func:`inverse` (meta or
+sky -> detector) and :func:`jacobian` (d meta / d detector) -- or through the pieces they are
 made of: the fused chains and :class:`~wfc3gwcs.wcs.fastwcs.FastWCS`, the plain models'
 look-up table and inverses (:mod:`wfc3gwcs.models`), pixel area maps and the
 self-calibration. The formulas are those of the authors' released routine (issue 10 of the
@@ -52,11 +52,9 @@ from numba import njit
 
 __all__ = [
     "FORWARD_DELTA",
-    "FORWARD_JACOBIAN",
     "FORWARD_SKY",
     "INVERSE_SKY",
     "NO_BOX",
-    "NO_JAC",
     "NO_S",
     "NO_T",
     "N_PARAMS",
@@ -65,6 +63,7 @@ __all__ = [
     "forward",
     "grid_arrays",
     "inverse",
+    "jacobian",
     "run",
     "sky_params",
 ]
@@ -74,7 +73,6 @@ N_PARAMS = 38
 #: ``mode`` bits of :func:`forward` and :func:`inverse`.
 USE_BOX = 1          # points outside ``box`` (astropy pixels) get ``fill``
 FORWARD_SKY = 2      # forward: continue meta -> tangent -> sky (outputs ra, dec in deg)
-FORWARD_JACOBIAN = 4  # forward: also write d(X, Y)/d(x, y) into ``jac`` (4, n)
 FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
 INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
@@ -358,11 +356,11 @@ def _snap(lo, hi, first, last, v, slack, upper):
     their zone. Scalars only (see :func:`_zone`).
     """
     if upper:
-        top = hi if last else np.nextafter(hi, -np.inf)
+        top = hi if last else math.nextafter(hi, -math.inf)
         bottom = lo
     else:
         top = hi
-        bottom = lo if first else np.nextafter(lo, np.inf)
+        bottom = lo if first else math.nextafter(lo, math.inf)
     inside = v >= bottom - slack and v <= top + slack
     if inside:
         v = min(max(v, bottom), top)
@@ -528,7 +526,7 @@ def _sky_to_tan(s, alpha, delta):
     sa, ca = math.sin(a), math.cos(a)
     w = sdl * sd + cdl * cd * ca  # cos of the distance to the tangent point
     if not w > 0.0:
-        return np.nan, np.nan
+        return math.nan, math.nan
     if pp == math.pi:
         x = cdl * sa / w
         y = (sdl * cd - cdl * sd * ca) / w
@@ -621,15 +619,15 @@ def _sky_to_tan_near(s, alpha, delta):
 
 # -- the two kernels -------------------------------------------------------------------
 
-def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, fill):
+def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill):
     """Detector (astropy pixels) -> meta (paper) or, with FORWARD_SKY, -> (ra, dec) deg.
 
     Points off the chip, non-finite, or (with USE_BOX) outside ``box`` get ``fill`` in
-    both outputs; returns their count. FORWARD_JACOBIAN also writes d(X, Y)/d(x, y) into
-    ``jac`` (rows dX/dx, dX/dy, dY/dx, dY/dy); FORWARD_DELTA outputs the table values
-    ``(dxt, dyt)`` instead of the meta position. Per chunk of CHUNK points: the chip check
-    and the table per point, then branch-free passes (vectorised by the compiler) for the
-    polynomial, the affine maps and the sky, then the few points that need more.
+    both outputs; returns their count. FORWARD_DELTA outputs the table values
+    ``(dxt, dyt)`` instead of the meta position (derivatives: :func:`jacobian`). Per
+    chunk of CHUNK points: the chip check and the table per point, then branch-free
+    passes (vectorised by the compiler) for the polynomial, the affine maps and the sky,
+    then the few points that need more.
     """
     x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
     x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
@@ -642,7 +640,6 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
-    want_jac = (mode & FORWARD_JACOBIAN) != 0
     delta = (mode & FORWARD_DELTA) != 0
     x_zlo, x_zhi, y_zlo, y_zhi = g.x_zone_lo, g.x_zone_hi, g.y_zone_lo, g.y_zone_hi
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
@@ -653,14 +650,12 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
     v = np.empty(min(CHUNK, n))
     good = np.empty(min(CHUNK, n), dtype=np.bool_)
     far = np.empty(min(CHUNK, n), dtype=np.bool_)
-    dt = np.empty((4, min(CHUNK, n) if want_jac else 0))  # the table's Jacobian
     bad = 0
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
         # views of the chunk: indexing them by k (not the arrays by lo + k, which numba
         # wraps if negative) lets the compiler vectorise the loops below
         xs, ys, oa, ob = x[lo:lo + m], y[lo:lo + m], out_a[lo:lo + m], out_b[lo:lo + m]
-        jc = jac[:, lo:lo + m] if want_jac else jac
         nbad = 0
         for k in range(m):
             xi_, yi_ = xs[k], ys[k]
@@ -675,7 +670,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
                 v[k] = 0.0
                 nbad += 1
                 continue
-            dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            dxt, dyt = 0.0, 0.0
             if use_table:
                 # The cell of the previous point is reused while points stay in it (a grid
                 # of points stays ~100 points in each): the same nodes, the same numbers.
@@ -692,32 +687,13 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
                     b00, b01, b10, b11 = _corners(ty, i0, j0)
                 tt = (xp - x0) * kx
                 ss = (yp - y0) * ky
-                dxt, lxx, lxy = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)
-                dyt, lyx, lyy = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)
+                dxt = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)[0]
+                dyt = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)[0]
             if delta:
                 oa[k] = dxt
                 ob[k] = dyt
-            if want_jac:
-                dt[0, k], dt[1, k], dt[2, k], dt[3, k] = lxx, lxy, lyx, lyy
             u[k] = xp + dxt
             v[k] = yp + dyt
-        if want_jac:
-            for k in range(m):
-                # J = A2 A1 (I + dP) (I + dT)
-                _, _, c11, c12, c21, c22 = _poly_residual(p, u[k], v[k], 0.0, 0.0)
-                lxx, lxy, lyx, lyy = dt[0, k], dt[1, k], dt[2, k], dt[3, k]
-                d11 = c11 * (1.0 + lxx) + c12 * lyx
-                d12 = c11 * lxy + c12 * (1.0 + lyy)
-                d21 = c21 * (1.0 + lxx) + c22 * lyx
-                d22 = c21 * lxy + c22 * (1.0 + lyy)
-                e11 = p[26] * d11 + p[27] * d21
-                e12 = p[26] * d12 + p[27] * d22
-                e21 = p[28] * d11 + p[29] * d21
-                e22 = p[28] * d12 + p[29] * d22
-                jc[0, k] = p[32] * e11 + p[33] * e21
-                jc[1, k] = p[32] * e12 + p[33] * e22
-                jc[2, k] = p[34] * e11 + p[35] * e21
-                jc[3, k] = p[34] * e12 + p[35] * e22
         if not delta:
             # branch-free: the polynomial and the two affine maps
             for k in range(m):
@@ -747,10 +723,47 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, jac, 
             if not good[k]:
                 oa[k] = fill
                 ob[k] = fill
-                if want_jac:
-                    for r in range(4):
-                        jc[r, k] = fill
         bad += nbad
+    return bad
+
+
+def _jacobian(p, g, tx, ty, use_table, x, y, j_xx, j_xy, j_yx, j_yy, fill):
+    """d(X, Y)/d(x, y) of detector (astropy pixels) -> meta (paper) at (x, y): rows dX/dx,
+    dX/dy, dY/dx, dY/dy, ``J = A2 A1 (I + dP) (I + dT)`` (the affine maps, the
+    polynomial at the table-corrected position, the table). Points off the chip or
+    non-finite get ``fill``; returns their count. A kernel of its own, compiled only when
+    derivatives are wanted (pixel areas, the self-calibration)."""
+    x_lo, x_hi = g.x_edges[0], g.x_edges[g.x_edges.size - 1]
+    y_lo, y_hi = g.y_edges[0], g.y_edges[g.y_edges.size - 1]
+    upx, upy = g.upper[0] != 0, g.upper[1] != 0
+    bad = 0
+    for i in range(x.size):
+        xp = x[i] + p[0]
+        yp = y[i] + p[1]
+        if not (xp >= x_lo and xp <= x_hi and yp >= y_lo and yp <= y_hi):
+            j_xx[i] = j_xy[i] = j_yx[i] = j_yy[i] = fill
+            bad += 1
+            continue
+        dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if use_table:
+            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(
+                g.x_edges, g.x_start, g.x_count, g.x_nodes, g.x_per_px, g.x_inv_span,
+                g.x_lines, g.y_edges, g.y_start, g.y_count, g.y_nodes, g.y_per_px,
+                g.y_inv_span, g.y_lines, upx, upy, g.x_bucket, g.y_bucket, g.bucket_frame,
+                tx, ty, xp, yp)
+        _, _, c11, c12, c21, c22 = _poly_residual(p, xp + dxt, yp + dyt, 0.0, 0.0)
+        d11 = c11 * (1.0 + lxx) + c12 * lyx
+        d12 = c11 * lxy + c12 * (1.0 + lyy)
+        d21 = c21 * (1.0 + lxx) + c22 * lyx
+        d22 = c21 * lxy + c22 * (1.0 + lyy)
+        e11 = p[26] * d11 + p[27] * d21
+        e12 = p[26] * d12 + p[27] * d22
+        e21 = p[28] * d11 + p[29] * d21
+        e22 = p[28] * d12 + p[29] * d22
+        j_xx[i] = p[32] * e11 + p[33] * e21
+        j_xy[i] = p[32] * e12 + p[33] * e22
+        j_yx[i] = p[34] * e11 + p[35] * e21
+        j_yy[i] = p[34] * e12 + p[35] * e22
     return bad
 
 
@@ -875,7 +888,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     use_box = (mode & USE_BOX) != 0
     b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
     if not use_box:
-        b0, b1, b2, b3 = -np.inf, np.inf, -np.inf, np.inf
+        b0, b1, b2, b3 = -math.inf, math.inf, -math.inf, math.inf
     sky = (mode & INVERSE_SKY) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     n = a_in.size
@@ -1017,14 +1030,14 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
 _inverse_point_c = _jit(_inverse_point)
 forward = _jit(_forward)
 inverse = _jit(_inverse)
+jacobian = _jit(_jacobian)
 
 #: Placeholders for the kernels' optional array arguments: no box, no tangent-plane or sky
-#: step, no Jacobian.
+#: step.
 NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
 NO_T = np.zeros(10)
 NO_S = np.zeros(7)
-NO_JAC = np.empty((4, 0))
-for _a in (NO_BOX, NO_T, NO_S):  # NO_JAC, an output, stays writeable (it has no elements)
+for _a in (NO_BOX, NO_T, NO_S):
     _a.flags.writeable = False
 
 
@@ -1032,8 +1045,8 @@ def _signatures() -> dict:
     """The one signature each kernel is compiled for.
 
     Parameter vectors, tables, boxes and inputs are typed read-only (numba passes a
-    writeable array to a read-only parameter without compiling again), outputs writeable,
-    the Jacobian of any layout (a slice of rows of a chunk). Compiling only these -- not
+    writeable array to a read-only parameter without compiling again), outputs writeable.
+    Compiling only these -- not
     one variant per combination of writeable flags the callers happen to pass -- halves
     the first use (issue 13).
     """
@@ -1042,11 +1055,11 @@ def _signatures() -> dict:
     vec = types.Array(types.float64, 1, "C", readonly=True)
     tab = types.Array(types.float64, 2, "C", readonly=True)
     out = types.Array(types.float64, 1, "C")
-    jac = types.Array(types.float64, 2, "A")
     grid = typeof(unbounded_grid())
     f8, i8, b1 = types.float64, types.int64, types.boolean
     return {
-        forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, vec, vec, out, out, jac, f8),
+        forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, vec, vec, out, out, f8),
+        jacobian: (vec, grid, tab, tab, b1, vec, vec, out, out, out, out, f8),
         inverse: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, vec, vec, out,
                   out, f8, f8, i8, f8, f8),
     }
@@ -1075,31 +1088,23 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL
 
 
-def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple,
-        jac: np.ndarray | None = None) -> int:
-    """Run ``kernel(*head, *inputs, *outputs[, jac], *tail)`` over contiguous chunks.
+def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
+    """Run ``kernel(*head, *inputs, *outputs, *tail)`` over contiguous chunks.
 
-    ``inputs`` and ``outputs`` are 1-D arrays of one length; ``jac`` (forward only) is
-    ``(4, n)`` or a ``(4, 0)`` placeholder. Small inputs run in the calling thread;
-    larger ones in ``_WORKERS`` chunks on a thread pool (the kernels release the GIL).
-    Each point is computed by the same compiled code either way, so results are
-    bit-identical. Returns the kernel's count of bad points, summed.
+    ``inputs`` and ``outputs`` are 1-D arrays of one length. Small inputs run in the
+    calling thread; larger ones in ``_WORKERS`` chunks on a thread pool (the kernels
+    release the GIL). Each point is computed by the same compiled code either way, so
+    results are bit-identical. Returns the kernel's count of bad points, summed.
     """
     if kernel._can_compile:
         _ready(kernel)
     n = inputs[0].size
     if n < THREAD_MIN:  # the calling thread, on the arrays as given (no slicing set-up)
-        if jac is None:
-            return int(kernel(*head, *inputs, *outputs, *tail))
-        return int(kernel(*head, *inputs, *outputs, jac, *tail))
+        return int(kernel(*head, *inputs, *outputs, *tail))
 
     def call(lo, hi):
-        ins = tuple(a[lo:hi] for a in inputs)
-        outs = tuple(a[lo:hi] for a in outputs)
-        if jac is None:
-            return kernel(*head, *ins, *outs, *tail)
-        j = jac[:, lo:hi] if jac.shape[1] else jac
-        return kernel(*head, *ins, *outs, j, *tail)
+        return kernel(*head, *(a[lo:hi] for a in inputs), *(a[lo:hi] for a in outputs),
+                      *tail)
 
     parts = min(_WORKERS, n // (THREAD_MIN // 2))
     if parts < 2:

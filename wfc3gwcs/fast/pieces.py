@@ -1,4 +1,4 @@
-"""Single pieces of the solution evaluated through the two kernels of
+"""Single pieces of the solution evaluated through the kernels of
 :mod:`wfc3gwcs.fast.kernels` (the one implementation of the numerics).
 
 Each function builds the kernels' parameter vectors for one piece -- the look-up table, the
@@ -13,7 +13,7 @@ import numpy as np
 
 from ..conventions import POLY_CENTRE, POLY_NORM
 from . import kernels
-from .kernels import NO_BOX, NO_JAC, NO_S, NO_T
+from .kernels import NO_BOX, NO_S, NO_T
 
 __all__ = [
     "EDGE_SLACK",
@@ -151,7 +151,7 @@ def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
     tx, ty = readonly(table_x), readonly(table_y)
     kernels.run(kernels.forward,
                 (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
-                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,), jac=NO_JAC)
+                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
     return out_x.reshape(shape), out_y.reshape(shape)
 
 
@@ -198,10 +198,8 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     """``(dX/dx, dX/dy, dY/dx, dY/dy)`` of the chain with forward vector ``p`` at ``(x, y)``
     (the chain's input convention), and the count of points off the grid (NaN there)."""
     (x, y), shape = _flat(x, y)
-    out_x, out_y = np.empty_like(x), np.empty_like(y)
-    jac = np.empty((4, x.size))
-    bad = kernels.run(kernels.forward,
-                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y),
-                       use_table, NO_T, NO_S, NO_BOX, kernels.FORWARD_JACOBIAN),
-                      (x, y), (out_x, out_y), (np.nan,), jac=jac)
+    jac = tuple(np.empty_like(x) for _ in range(4))
+    bad = kernels.run(kernels.jacobian,
+                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
+                      (x, y), jac, (np.nan,))
     return tuple(j.reshape(shape) for j in jac), bad

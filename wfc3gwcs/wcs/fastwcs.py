@@ -36,7 +36,7 @@ from ..fast.fused import (
     is_dask,
     lazy_pair,
 )
-from ..fast.kernels import NO_BOX, NO_JAC
+from ..fast.kernels import NO_BOX
 from ..fast.layout import stages
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
 from .frames import FRAME_NAMES
@@ -283,7 +283,7 @@ class FastWCS(WCS):
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
         kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-                    (out_a, out_d), (fill,), NO_JAC)
+                    (out_a, out_d), (fill,))
         return _shaped(out_a, out_d, shape)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):

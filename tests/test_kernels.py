@@ -1,0 +1,109 @@
+"""The compiled kernels themselves (issue 13): one signature each, and the series used near
+the tangent point equal to the general (de)projection formulas."""
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+import wfc3gwcs
+from wfc3gwcs.examples import example_wcs
+from wfc3gwcs.fast import kernels
+
+#: degrees per pixel of the meta frame (39.773 mas)
+PX_DEG = 0.039773 / 3600.0
+
+
+@njit
+def _forward_both(s, xi, eta, near_a, near_d, far, gen_a, gen_d):
+    for i in range(xi.size):
+        near_a[i], near_d[i], far[i] = kernels._tan_to_sky_near(s, xi[i], eta[i])
+        gen_a[i], gen_d[i] = kernels._tan_to_sky(s, xi[i], eta[i])
+
+
+@njit
+def _inverse_both(s, a, d, near_x, near_y, far, gen_x, gen_y):
+    for i in range(a.size):
+        near_x[i], near_y[i], far[i] = kernels._sky_to_tan_near(s, a[i], d[i])
+        gen_x[i], gen_y[i] = kernels._sky_to_tan(s, a[i], d[i])
+
+
+TANGENT_POINTS = [(10.0, 20.0), (359.9999, -45.0), (0.0001, 5.0), (180.0, 89.9),
+                  (50.0, -89.999), (123.0, 0.0), (271.3, -63.2)]
+
+
+@pytest.mark.parametrize(("ra0", "dec0"), TANGENT_POINTS)
+def test_sky_series_near_the_tangent_point_equal_the_general_formulas(ra0, dec0, rng):
+    s = kernels.sky_params(1.0 / 3600.0, 1.0 / 3600.0, ra0, dec0, 180.0)
+    n = 20000
+    # standard coordinates (arcsec) out to 0.05 deg (a WFC3 chip: ~0.02 deg), then far
+    # beyond the series' region (up to 3 deg) where the general formulas must be used
+    xi = np.concatenate([rng.uniform(-180, 180, n), rng.uniform(-1e4, 1e4, n)])
+    eta = np.concatenate([rng.uniform(-180, 180, n), rng.uniform(-1e4, 1e4, n)])
+    out = [np.empty(2 * n) for _ in range(4)]
+    far = np.empty(2 * n, dtype=np.bool_)
+    _forward_both(s, xi, eta, out[0], out[1], far, out[2], out[3])
+    near_a, near_d, gen_a, gen_d = out
+    # on a chip the series serve every point, except near a pole (where right ascensions
+    # spread: the general formulas there)
+    assert far[:n].any() == (abs(dec0) > 80.0)
+    assert far[n:].sum() > n // 2
+    # what is not flagged is within the region (|x|, |y| <~ NEAR: a radius of sqrt(2) NEAR)
+    assert np.all(far[n:] | (np.hypot(xi[n:], eta[n:]) < 1.5 * kernels.NEAR * 206265))
+    use = ~far
+    dra = ((near_a - gen_a + 180.0) % 360.0 - 180.0) * np.cos(np.radians(gen_d))
+    sep = np.hypot(dra, near_d - gen_d)[use] / PX_DEG
+    assert sep.max() < 1e-8  # px; the float64 rounding of degrees near 360 is ~6e-9 px
+    assert np.all((near_a[use] >= 0.0) & (near_a[use] < 360.0))
+
+    # and back: the series from (ra, dec) against the general deprojection
+    back = [np.empty(2 * n) for _ in range(4)]
+    far_b = np.empty(2 * n, dtype=np.bool_)
+    _inverse_both(s, gen_a, gen_d, back[0], back[1], far_b, back[2], back[3])
+    assert far_b[:n].any() == (abs(dec0) > 80.0)
+    use = ~far_b
+    dx = np.hypot(back[0] - back[2], back[1] - back[3])[use] * (1.0 / 3600.0) / PX_DEG
+    assert dx.max() < 1e-8
+    # the general formulas themselves invert each other
+    assert np.max(np.hypot(back[2] - xi, back[3] - eta)[:n]) / 3600.0 / PX_DEG < 1e-8
+
+
+def test_series_flag_points_beyond_their_region():
+    s = kernels.sky_params(1.0, 1.0, 10.0, 20.0, 180.0)
+    lim = math.degrees(kernels.NEAR)
+    xi = np.array([0.0, 0.5 * lim, 1.5 * lim, 0.0, 30.0])
+    eta = np.array([0.0, 0.0, 0.0, -1.5 * lim, 80.0])
+    out = [np.empty(5) for _ in range(4)]
+    far = np.empty(5, dtype=np.bool_)
+    _forward_both(s, xi, eta, out[0], out[1], far, out[2], out[3])
+    assert far.tolist() == [False, False, True, True, True]
+
+
+def test_each_kernel_is_compiled_for_one_signature():
+    model = wfc3gwcs.distortion_model("F606W", 2)
+    w = example_wcs()
+    x = np.linspace(10.0, 4000.0, 50)
+    y = np.linspace(20.0, 2000.0, 50)
+    ro_x, ro_y = np.broadcast_to(x, x.shape), np.broadcast_to(y, y.shape)
+    assert not ro_x.flags.writeable
+    for args in [(x, y), (ro_x, ro_y), (100.0, 200.0), (x[::2], y[::2])]:
+        X, Y = model(*args)
+        model.inverse(X, Y)
+        ra, dec = w(*args)
+        w.invert(ra, dec)
+    np.testing.assert_array_equal(model(ro_x, ro_y)[0], model(x, y)[0])
+    assert len(kernels.forward.signatures) == 1
+    assert len(kernels.inverse.signatures) == 1
+
+
+def test_a_call_that_does_not_convert_is_refused_not_compiled():
+    kernels._ready(kernels.forward)
+    x32 = np.zeros(3, dtype=np.float32)
+    p = np.zeros(kernels.N_PARAMS)
+    grid = kernels.unbounded_grid()
+    table = np.zeros((1, 1))
+    with pytest.raises(TypeError):
+        kernels.forward(p, grid, table, table, False, kernels.NO_T, kernels.NO_S,
+                        kernels.NO_BOX, 0, x32, x32, np.empty(3), np.empty(3), np.nan)
+    assert len(kernels.forward.signatures) == 1
