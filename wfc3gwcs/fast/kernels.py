@@ -77,9 +77,11 @@ FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
 INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
 #: Fixed-point steps before the single Newton step of the branch-free polynomial inverse:
-#: each step brings the seed ~15x closer, so after 6 the Newton step is ~1e-4 px and
-#: leaves < 1e-12.
-FAST_SEED_STEPS = 6
+#: each brings the seed ~30x closer; after 4 the Newton step is below 2e-4 px over every
+#: chip of the 20 bundled solutions (measured on a 16-px grid; 3 steps: 5e-3 px), which
+#: leaves < 4e-12 px (NEWTON_CURVATURE). Points where it is not small enough take the
+#: iterative path.
+FAST_SEED_STEPS = 4
 
 #: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the polynomials over a chip: their
 #: second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1025**2 = 6e-6 /px), so 1e-4 holds
