@@ -167,35 +167,72 @@ def _poly_residual(p, u, v, xc, yc):
 # comparisons, not by scans.
 
 
+#: The fields of a kernel grid, in order, and whether each holds floats or integers.
+GRID_FIELDS: tuple[tuple[str, type], ...] = (
+    ("x_edges", float), ("x_start", int), ("x_count", int), ("x_nodes", float),
+    ("x_per_px", float), ("x_inv_span", float), ("x_lines", float),
+    ("y_edges", float), ("y_start", int), ("y_count", int), ("y_nodes", float),
+    ("y_per_px", float), ("y_inv_span", float), ("y_lines", float),
+    ("upper", int), ("x_bucket", int), ("y_bucket", int), ("bucket_frame", float),
+    ("x_zone_lo", float), ("x_zone_hi", float), ("y_zone_lo", float), ("y_zone_hi", float))
+_N_FLOAT = sum(kind is float for _, kind in GRID_FIELDS)  # 15
+_N_INT = len(GRID_FIELDS) - _N_FLOAT  # 7
+
+
 class KernelGrid(NamedTuple):
     """The kernels' form ``g`` of a look-up-table grid (paper convention), per axis:
     zone edges, first node and node count of each zone, node positions, cells per pixel,
     1/(node spacing), the lines (with +-inf ends); then which zone owns a point on a line
     (``upper``: 1 right of/above), the bucket index of zones for direct lookup and its
-    frame (origin, 1/width per axis), and each zone as a half-open range."""
+    frame (origin, 1/width per axis), and each zone as a half-open range
+    (:data:`GRID_FIELDS`).
 
-    x_edges: np.ndarray
-    x_start: np.ndarray
-    x_count: np.ndarray
-    x_nodes: np.ndarray
-    x_per_px: np.ndarray
-    x_inv_span: np.ndarray
-    x_lines: np.ndarray
-    y_edges: np.ndarray
-    y_start: np.ndarray
-    y_count: np.ndarray
-    y_nodes: np.ndarray
-    y_per_px: np.ndarray
-    y_inv_span: np.ndarray
-    y_lines: np.ndarray
-    upper: np.ndarray
-    x_bucket: np.ndarray
-    y_bucket: np.ndarray
-    bucket_frame: np.ndarray
-    x_zone_lo: np.ndarray
-    x_zone_hi: np.ndarray
-    y_zone_lo: np.ndarray
-    y_zone_hi: np.ndarray
+    Packed into two arrays, so that a kernel call unpacks two arrays, not 22 (~3 us a
+    call): ``floats`` holds the float fields one after the other, ``ints`` their offsets
+    (``_N_FLOAT + 1`` values), the offsets of the integer fields within ``ints``
+    (``_N_INT + 1``), then the integer fields. :meth:`field` reads one field back.
+    """
+
+    floats: np.ndarray
+    ints: np.ndarray
+
+    @classmethod
+    def pack(cls, arrays) -> KernelGrid:
+        """The grid of the 22 field arrays, in the order of :data:`GRID_FIELDS`."""
+        floats = [np.asarray(a, dtype=float) for a, (_, kind) in zip(arrays, GRID_FIELDS,
+                                                                      strict=True)
+                  if kind is float]
+        ints = [np.asarray(a, dtype=np.int64) for a, (_, kind) in zip(arrays, GRID_FIELDS,
+                                                                       strict=True)
+                if kind is int]
+        f_off = np.concatenate([[0], np.cumsum([a.size for a in floats])])
+        i_off = (_N_FLOAT + 1 + _N_INT + 1
+                 + np.concatenate([[0], np.cumsum([a.size for a in ints])]))
+        return cls(np.concatenate(floats),
+                   np.concatenate([f_off, i_off, *ints]).astype(np.int64))
+
+    def field(self, name: str) -> np.ndarray:
+        """One field of the grid (a view), by its name in :data:`GRID_FIELDS`."""
+        kinds = [kind for _, kind in GRID_FIELDS]
+        k = [n for n, _ in GRID_FIELDS].index(name)
+        j = kinds[:k].count(kinds[k])
+        if kinds[k] is float:
+            return self.floats[self.ints[j]:self.ints[j + 1]]
+        o = _N_FLOAT + 1 + j
+        return self.ints[self.ints[o]:self.ints[o + 1]]
+
+
+@_inline
+def _grid(g):
+    """The 22 fields of a :class:`KernelGrid`, as views, in the order of GRID_FIELDS."""
+    f, i = g.floats, g.ints
+    j = _N_FLOAT + 1
+    return (f[i[0]:i[1]], i[i[j]:i[j + 1]], i[i[j + 1]:i[j + 2]], f[i[1]:i[2]],
+            f[i[2]:i[3]], f[i[3]:i[4]], f[i[4]:i[5]],
+            f[i[5]:i[6]], i[i[j + 2]:i[j + 3]], i[i[j + 3]:i[j + 4]], f[i[6]:i[7]],
+            f[i[7]:i[8]], f[i[8]:i[9]], f[i[9]:i[10]],
+            i[i[j + 4]:i[j + 5]], i[i[j + 5]:i[j + 6]], i[i[j + 6]:i[j + 7]], f[i[10]:i[11]],
+            f[i[11]:i[12]], f[i[12]:i[13]], f[i[13]:i[14]], f[i[14]:i[15]])
 
 
 def grid_arrays(grid) -> KernelGrid:
@@ -225,8 +262,8 @@ def grid_arrays(grid) -> KernelGrid:
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
     ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
     ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
-    return KernelGrid._make((*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
-                             np.array([*fx, *fy]), *zx, *zy))
+    return KernelGrid.pack((*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
+                            np.array([*fx, *fy]), *zx, *zy))
 
 
 def unbounded_grid() -> KernelGrid:
@@ -235,9 +272,9 @@ def unbounded_grid() -> KernelGrid:
     def axis():
         return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
                 np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
-    return KernelGrid._make((*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
-                             np.zeros(1, np.int64), np.zeros(4),
-                             *[np.array([-1e300]), np.array([1e300])] * 2))
+    return KernelGrid.pack((*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
+                            np.zeros(1, np.int64), np.zeros(4),
+                            *[np.array([-1e300]), np.array([1e300])] * 2))
 
 
 def table_curvature(g, table_x, table_y) -> float:
@@ -249,7 +286,7 @@ def table_curvature(g, table_x, table_y) -> float:
     (hx hy)``: the error is below ``|c| |s|**2 / 2`` times ``|J**-1|`` (< 1.01 for tables
     of < 1 px). Returned: twice the largest ``|c|`` of both tables over all cells.
     """
-    kx, ky = g.x_inv_span[:-1], g.y_inv_span[:-1]
+    kx, ky = g.field("x_inv_span")[:-1], g.field("y_inv_span")[:-1]
     worst = 0.0
     for t in (np.asarray(table_x, dtype=float), np.asarray(table_y, dtype=float)):
         if t.shape[0] < 2 or t.shape[1] < 2:
@@ -631,19 +668,15 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     passes (vectorised by the compiler) for the polynomial, the affine maps and the sky,
     then the few points that need more.
     """
-    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
-    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
-    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
-    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
-    upx, upy = g.upper[0] != 0, g.upper[1] != 0
-    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
+    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
+     x_zlo, x_zhi, y_zlo, y_zhi) = _grid(g)
+    upx, upy = up[0] != 0, up[1] != 0
     x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     delta = (mode & FORWARD_DELTA) != 0
-    x_zlo, x_zhi, y_zlo, y_zhi = g.x_zone_lo, g.x_zone_hi, g.y_zone_lo, g.y_zone_hi
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
     kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
     a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -735,9 +768,11 @@ def _jacobian(p, g, tx, ty, use_table, x, y, j_xx, j_xy, j_yx, j_yy, fill):
     polynomial at the table-corrected position, the table). Points off the chip or
     non-finite get ``fill``; returns their count. A kernel of its own, compiled only when
     derivatives are wanted (pixel areas, the self-calibration)."""
-    x_lo, x_hi = g.x_edges[0], g.x_edges[g.x_edges.size - 1]
-    y_lo, y_hi = g.y_edges[0], g.y_edges[g.y_edges.size - 1]
-    upx, upy = g.upper[0] != 0, g.upper[1] != 0
+    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
+     _, _, _, _) = _grid(g)
+    upx, upy = up[0] != 0, up[1] != 0
+    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
+    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     bad = 0
     for i in range(x.size):
         xp = x[i] + p[0]
@@ -749,10 +784,8 @@ def _jacobian(p, g, tx, ty, use_table, x, y, j_xx, j_xy, j_yx, j_yy, fill):
         dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if use_table:
             dxt, dyt, lxx, lxy, lyx, lyy = _table_at(
-                g.x_edges, g.x_start, g.x_count, g.x_nodes, g.x_per_px, g.x_inv_span,
-                g.x_lines, g.y_edges, g.y_start, g.y_count, g.y_nodes, g.y_per_px,
-                g.y_inv_span, g.y_lines, upx, upy, g.x_bucket, g.y_bucket, g.bucket_frame,
-                tx, ty, xp, yp)
+                x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, upx,
+                upy, x_b, y_b, fr, tx, ty, xp, yp)
         _, _, c11, c12, c21, c22 = _poly_residual(p, xp + dxt, yp + dyt, 0.0, 0.0)
         d11 = c11 * (1.0 + lxx) + c12 * lyx
         d12 = c11 * lxy + c12 * (1.0 + lyy)
@@ -780,12 +813,9 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     apart from the kernel keeps the kernel small (issue 13's first use). Its arrays'
     reference counts cost some 50 atomic updates a call.
     """
-    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
-    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
-    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
-    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
-    upx, upy = g.upper[0] != 0, g.upper[1] != 0
-    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
+    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
+     _, _, _, _) = _grid(g)
+    upx, upy = up[0] != 0, up[1] != 0
     czx, czy = -1, -1  # the zones of the cell in use: none yet
     zero4 = (0.0, 0.0, 0.0, 0.0)
     cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
@@ -879,12 +909,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     output; then, per point, the few that need more (far from the tangent point, the
     iterative polynomial path, near a line or a node of the table).
     """
-    x_e, x_s, x_c, x_n = g.x_edges, g.x_start, g.x_count, g.x_nodes
-    x_p, x_k, x_l = g.x_per_px, g.x_inv_span, g.x_lines
-    y_e, y_s, y_c, y_n = g.y_edges, g.y_start, g.y_count, g.y_nodes
-    y_p, y_k, y_l = g.y_per_px, g.y_inv_span, g.y_lines
-    upx, upy = g.upper[0] != 0, g.upper[1] != 0
-    x_b, y_b, fr = g.x_bucket, g.y_bucket, g.bucket_frame
+    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
+     _, _, _, _) = _grid(g)
+    upx, upy = up[0] != 0, up[1] != 0
     x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
     y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
     use_box = (mode & USE_BOX) != 0
