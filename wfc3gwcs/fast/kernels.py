@@ -222,19 +222,6 @@ class KernelGrid(NamedTuple):
         return self.ints[self.ints[o]:self.ints[o + 1]]
 
 
-@_inline
-def _grid(g):
-    """The 22 fields of a :class:`KernelGrid`, as views, in the order of GRID_FIELDS."""
-    f, i = g.floats, g.ints
-    j = _N_FLOAT + 1
-    return (f[i[0]:i[1]], i[i[j]:i[j + 1]], i[i[j + 1]:i[j + 2]], f[i[1]:i[2]],
-            f[i[2]:i[3]], f[i[3]:i[4]], f[i[4]:i[5]],
-            f[i[5]:i[6]], i[i[j + 2]:i[j + 3]], i[i[j + 3]:i[j + 4]], f[i[6]:i[7]],
-            f[i[7]:i[8]], f[i[8]:i[9]], f[i[9]:i[10]],
-            i[i[j + 4]:i[j + 5]], i[i[j + 5]:i[j + 6]], i[i[j + 6]:i[j + 7]], f[i[10]:i[11]],
-            f[i[11]:i[12]], f[i[12]:i[13]], f[i[13]:i[14]], f[i[14]:i[15]])
-
-
 def grid_arrays(grid) -> KernelGrid:
     """Return the kernel form ``g`` of a :class:`~wfc3gwcs.models.LithographicGrid`."""
     def axis(edges, cells, nodes, upper):
@@ -296,23 +283,48 @@ def table_curvature(g, table_x, table_y) -> float:
     return 2.0 * worst
 
 
+# Per axis the kernels take the grid as ``(gf, gi, ax)``: the two arrays of the
+# KernelGrid and a tuple of where the axis's fields are in them (:func:`_grid`):
+#  0 edges (in gf), 1 their count, 2 start (in gi), 3 count (in gi), 4 nodes (in gf),
+#  5 their count, 6 per_px, 7 inv_span, 8 lines (in gf), 9 bucket (in gi), 10 its size,
+#  11 zone_lo, 12 zone_hi (in gf), 13 bucket origin, 14 1 / bucket width, 15 upper.
+# Indices into the fields are written ``gf[ax[k] + i]``: no array views to build, so the
+# kernels compile faster than with one array per field.
+
+
 @_inline
-def _zone(lines, bucket, origin, per_bucket, upper, v):
+def _grid(g):
+    """``(gf, gi, ax, ay)``: the arrays of a :class:`KernelGrid` and the field positions of
+    its two axes (see above)."""
+    gf, gi = g.floats, g.ints
+    j = _N_FLOAT + 1
+    fr = gi[10]  # bucket_frame
+    up = gi[j + 4]  # upper
+    ax = (gi[0], gi[1] - gi[0], gi[j], gi[j + 1], gi[1], gi[2] - gi[1], gi[2], gi[3], gi[4],
+          gi[j + 5], gi[j + 6] - gi[j + 5], gi[11], gi[12], gf[fr], gf[fr + 1], gi[up])
+    ay = (gi[5], gi[6] - gi[5], gi[j + 2], gi[j + 3], gi[6], gi[7] - gi[6], gi[7], gi[8],
+          gi[9], gi[j + 6], gi[j + 7] - gi[j + 6], gi[13], gi[14], gf[fr + 2], gf[fr + 3],
+          gi[up + 1])
+    return gf, gi, ax, ay
+
+
+@_inline
+def _zone(gf, gi, ax, v):
     # Zone index of finite v; a point on a line belongs to the zone above it if ``upper``.
     # Outside the edges: the first or the last zone. The slice's zone, then one step up or
     # down if v is beyond its lines. Branch-free (no Python-level ``if``): numba keeps
     # the array arguments' reference counts out of the loop only within one basic block.
-    b = int(min(max((v - origin) * per_bucket, 0.0), bucket.size - 1.0))
-    z = bucket[b]
-    hi = lines[z + 1]
-    z += (v > hi) | ((v == hi) & (upper != 0))
-    lo = lines[z]
-    z -= (v < lo) | ((v == lo) & (upper == 0))
+    b = int(min(max((v - ax[13]) * ax[14], 0.0), ax[10] - 1.0))
+    z = gi[ax[9] + b]
+    hi = gf[ax[8] + z + 1]
+    z += (v > hi) | ((v == hi) & (ax[15] != 0))
+    lo = gf[ax[8] + z]
+    z -= (v < lo) | ((v == lo) & (ax[15] == 0))
     return z
 
 
 @_inline
-def _interval(edges, start, count, nodes, per_px, z, v):
+def _interval(gf, gi, ax, z, v):
     """Table column (row) ``i0`` of the node interval of finite ``v`` in zone ``z``.
 
     The interval a scan ``v >= nodes[k]`` over the zone's inner nodes would find (beyond
@@ -320,34 +332,31 @@ def _interval(edges, start, count, nodes, per_px, z, v):
     -- inner nodes sit at cell centres, ``per_px`` cells a pixel -- then checked against
     its two nodes. A single-node zone gives its node. Branch-free, like :func:`_zone`.
     """
-    s0 = start[z]
-    last = max(count[z] - 2, 0)
-    k = int(min(max((v - edges[z]) * per_px[z] - 0.5, 0.0), last + 0.0))
-    k -= (k > 0) & (v < nodes[s0 + k])
-    k += (k < last) & (v >= nodes[min(s0 + k + 1, nodes.size - 1)])
+    s0 = gi[ax[2] + z]
+    last = max(gi[ax[3] + z] - 2, 0)
+    k = int(min(max((v - gf[ax[0] + z]) * gf[ax[6] + z] - 0.5, 0.0), last + 0.0))
+    k -= (k > 0) & (v < gf[ax[4] + s0 + k])
+    k += (k < last) & (v >= gf[ax[4] + min(s0 + k + 1, ax[5] - 1)])
     return s0 + k
 
 
 @_inline
-def _extent(nodes, start, count, z, i0):
+def _extent(gf, gi, ax, z, i0):
     """``(lo, hi)``: where the interval of node ``i0`` in zone ``z`` is the one in use
     (beyond the zone's outer nodes: +-1e300). Branch-free."""
-    s0 = start[z]
-    last = s0 + max(count[z] - 2, 0)
-    lo = nodes[i0] - (i0 == s0) * 1e300
-    hi = nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300
+    s0 = gi[ax[2] + z]
+    last = s0 + max(gi[ax[3] + z] - 2, 0)
+    lo = gf[ax[4] + i0] - (i0 == s0) * 1e300
+    hi = gf[ax[4] + min(i0 + 1, ax[5] - 1)] + (i0 == last) * 1e300
     return lo, hi
 
 
 @_inline
-def _cell_range(nodes, start, count, zone_lo, zone_hi, z, i0):
+def _cell_range(gf, gi, ax, z, i0):
     """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (in
     the forward, which never extends a zone). Branch-free."""
-    s0 = start[z]
-    last = s0 + max(count[z] - 2, 0)
-    lo = max(nodes[i0] - (i0 == s0) * 1e300, zone_lo[z])
-    hi = min(nodes[min(i0 + 1, nodes.size - 1)] + (i0 == last) * 1e300, zone_hi[z])
-    return lo, hi
+    lo, hi = _extent(gf, gi, ax, z, i0)
+    return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
 
 
 @_inline
@@ -368,17 +377,15 @@ def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
 
 
 @_inline
-def _table_at(x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, upx, upy,
-              x_b, y_b, fr, tx, ty, x, y):
-    """Table values and Jacobian at (x, y), each point in its own zone (the arrays of
-    ``g`` passed one by one: a tuple argument costs reference counting per call)."""
-    zx = _zone(x_l, x_b, fr[0], fr[1], upx, x)
-    zy = _zone(y_l, y_b, fr[2], fr[3], upy, y)
-    i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, x)
-    j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, y)
-    kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
-    t = (x - x_n[i0]) * kx
-    s = (y - y_n[j0]) * ky
+def _table_at(gf, gi, ax, ay, tx, ty, x, y):
+    """Table values and Jacobian at (x, y), each point in its own zone."""
+    zx = _zone(gf, gi, ax, x)
+    zy = _zone(gf, gi, ay, y)
+    i0 = _interval(gf, gi, ax, zx, x)
+    j0 = _interval(gf, gi, ay, zy, y)
+    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
+    t = (x - gf[ax[4] + i0]) * kx
+    s = (y - gf[ay[4] + j0]) * ky
     a00, a01, a10, a11 = _corners(tx, i0, j0)
     b00, b01, b10, b11 = _corners(ty, i0, j0)
     vx, vxx, vxy = _bilinear(a00, a01, a10, a11, t, s, kx, ky)
@@ -407,15 +414,14 @@ def _snap(lo, hi, first, last, v, slack, upper):
 
 
 @_inline
-def _cell_nodes(xe, xs, xc, xn, xp, xk, ye, ys, yc, yn, yp, yk, tx, ty, zx, zy, x, y):
+def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, x, y):
     """The bilinear cell of (x, y) in zones (zx, zy): its extent, origin node, 1/spans
-    and the corner values of both tables (``x*``, ``y*``: the axes' arrays of ``g``).
-    Branch-free."""
-    i0 = _interval(xe, xs, xc, xn, xp, zx, x)
-    j0 = _interval(ye, ys, yc, yn, yp, zy, y)
-    xlo, xhi = _extent(xn, xs, xc, zx, i0)
-    ylo, yhi = _extent(yn, ys, yc, zy, j0)
-    return (xlo, xhi, ylo, yhi, xn[i0], yn[j0], xk[i0], yk[j0],
+    and the corner values of both tables. Branch-free."""
+    i0 = _interval(gf, gi, ax, zx, x)
+    j0 = _interval(gf, gi, ay, zy, y)
+    xlo, xhi = _extent(gf, gi, ax, zx, i0)
+    ylo, yhi = _extent(gf, gi, ay, zy, j0)
+    return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0], gf[ax[7] + i0], gf[ay[7] + j0],
             _corners(tx, i0, j0), _corners(ty, i0, j0))
 
 
@@ -668,11 +674,9 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     passes (vectorised by the compiler) for the polynomial, the affine maps and the sky,
     then the few points that need more.
     """
-    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
-     x_zlo, x_zhi, y_zlo, y_zhi) = _grid(g)
-    upx, upy = up[0] != 0, up[1] != 0
-    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
-    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
+    gf, gi, ax, ay = _grid(g)
+    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
+    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
@@ -710,14 +714,14 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                 # The cell of the previous point is reused while points stay in it (a grid
                 # of points stays ~100 points in each): the same nodes, the same numbers.
                 if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
-                    zx = _zone(x_l, x_b, fr[0], fr[1], upx, xp)
-                    zy = _zone(y_l, y_b, fr[2], fr[3], upy, yp)
-                    i0 = _interval(x_e, x_s, x_c, x_n, x_p, zx, xp)
-                    j0 = _interval(y_e, y_s, y_c, y_n, y_p, zy, yp)
-                    cx_lo, cx_hi = _cell_range(x_n, x_s, x_c, x_zlo, x_zhi, zx, i0)
-                    cy_lo, cy_hi = _cell_range(y_n, y_s, y_c, y_zlo, y_zhi, zy, j0)
-                    kx, ky = x_k[i0], y_k[j0]  # 0 in a single-node zone
-                    x0, y0 = x_n[i0], y_n[j0]
+                    zx = _zone(gf, gi, ax, xp)
+                    zy = _zone(gf, gi, ay, yp)
+                    i0 = _interval(gf, gi, ax, zx, xp)
+                    j0 = _interval(gf, gi, ay, zy, yp)
+                    cx_lo, cx_hi = _cell_range(gf, gi, ax, zx, i0)
+                    cy_lo, cy_hi = _cell_range(gf, gi, ay, zy, j0)
+                    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
+                    x0, y0 = gf[ax[4] + i0], gf[ay[4] + j0]
                     a00, a01, a10, a11 = _corners(tx, i0, j0)
                     b00, b01, b10, b11 = _corners(ty, i0, j0)
                 tt = (xp - x0) * kx
@@ -768,11 +772,9 @@ def _jacobian(p, g, tx, ty, use_table, x, y, j_xx, j_xy, j_yx, j_yy, fill):
     polynomial at the table-corrected position, the table). Points off the chip or
     non-finite get ``fill``; returns their count. A kernel of its own, compiled only when
     derivatives are wanted (pixel areas, the self-calibration)."""
-    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
-     _, _, _, _) = _grid(g)
-    upx, upy = up[0] != 0, up[1] != 0
-    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
-    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
+    gf, gi, ax, ay = _grid(g)
+    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
+    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
     bad = 0
     for i in range(x.size):
         xp = x[i] + p[0]
@@ -783,9 +785,7 @@ def _jacobian(p, g, tx, ty, use_table, x, y, j_xx, j_xy, j_yx, j_yy, fill):
             continue
         dxt, dyt, lxx, lxy, lyx, lyy = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if use_table:
-            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(
-                x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, upx,
-                upy, x_b, y_b, fr, tx, ty, xp, yp)
+            dxt, dyt, lxx, lxy, lyx, lyy = _table_at(gf, gi, ax, ay, tx, ty, xp, yp)
         _, _, c11, c12, c21, c22 = _poly_residual(p, xp + dxt, yp + dyt, 0.0, 0.0)
         d11 = c11 * (1.0 + lxx) + c12 * lyx
         d12 = c11 * lxy + c12 * (1.0 + lyy)
@@ -813,9 +813,7 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     apart from the kernel keeps the kernel small (issue 13's first use). Its arrays'
     reference counts cost some 50 atomic updates a call.
     """
-    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
-     _, _, _, _) = _grid(g)
-    upx, upy = up[0] != 0, up[1] != 0
+    gf, gi, ax, ay = _grid(g)
     czx, czy = -1, -1  # the zones of the cell in use: none yet
     zero4 = (0.0, 0.0, 0.0, 0.0)
     cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
@@ -836,10 +834,11 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
         # that is below ``tol`` (or the step itself is); the cell's nodes are
         # reloaded only when the iterate leaves it.
         ok = abs(u) < 1e15 and abs(v) < 1e15  # far off any chip, or infinite
-        zx_lo = _zone(x_l, x_b, fr[0], fr[1], upx, u - reach)
-        zx_hi = _zone(x_l, x_b, fr[0], fr[1], upx, u + reach)
-        zy_lo = _zone(y_l, y_b, fr[2], fr[3], upy, v - reach)
-        zy_hi = _zone(y_l, y_b, fr[2], fr[3], upy, v + reach)
+        zx_lo = _zone(gf, gi, ax, u - reach)
+        zx_hi = _zone(gf, gi, ax, u + reach)
+        zy_lo = _zone(gf, gi, ay, v - reach)
+        zy_hi = _zone(gf, gi, ay, v + reach)
+        upx, upy = ax[15] != 0, ay[15] != 0
         zx_a, zx_b = (zx_hi, zx_lo) if upx else (zx_lo, zx_hi)
         zy_a, zy_b = (zy_hi, zy_lo) if upy else (zy_lo, zy_hi)
         single = zx_a == zx_b and zy_a == zy_b
@@ -858,8 +857,7 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
             conv = False
             for _ in range(max_iter):
                 if load:
-                    cell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c,
-                                       y_n, y_p, y_k, tx, ty, zx, zy, xs, ys)
+                    cell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, xs, ys)
                     czx, czy = zx, zy
                 sx, sy = _newton_step(cell, xs, ys, u, v)
                 xs -= sx
@@ -879,9 +877,9 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
             if single:  # one zone within reach: its solution is the preimage
                 u, v, found = xs, ys, True
                 break
-            xs, inx = _snap(x_e[zx], x_e[zx + 1], zx == 0, zx == x_e.size - 2, xs,
+            xs, inx = _snap(gf[ax[0] + zx], gf[ax[0] + zx + 1], zx == 0, zx == ax[1] - 2, xs,
                             zone_slack, upx)
-            ys, iny = _snap(y_e[zy], y_e[zy + 1], zy == 0, zy == y_e.size - 2, ys,
+            ys, iny = _snap(gf[ay[0] + zy], gf[ay[0] + zy + 1], zy == 0, zy == ay[1] - 2, ys,
                             zone_slack, upy)
             if inx and iny:
                 u, v, found = xs, ys, True
@@ -909,11 +907,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     output; then, per point, the few that need more (far from the tangent point, the
     iterative polynomial path, near a line or a node of the table).
     """
-    (x_e, x_s, x_c, x_n, x_p, x_k, x_l, y_e, y_s, y_c, y_n, y_p, y_k, y_l, up, x_b, y_b, fr,
-     _, _, _, _) = _grid(g)
-    upx, upy = up[0] != 0, up[1] != 0
-    x_lo, x_hi = x_e[0], x_e[x_e.size - 1]
-    y_lo, y_hi = y_e[0], y_e[y_e.size - 1]
+    gf, gi, ax, ay = _grid(g)
+    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
+    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
     use_box = (mode & USE_BOX) != 0
     b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
     if not use_box:
@@ -987,15 +983,14 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                         slow[k] = True
                         nslow += 1
                         continue
-                    zx = _zone(x_l, x_b, fr[0], fr[1], upx, u)
-                    zy = _zone(y_l, y_b, fr[2], fr[3], upy, v)
-                    tcell = _cell_nodes(x_e, x_s, x_c, x_n, x_p, x_k, y_e, y_s, y_c, y_n,
-                                       y_p, y_k, tx, ty, zx, zy, u, v)
+                    zx = _zone(gf, gi, ax, u)
+                    zy = _zone(gf, gi, ay, v)
+                    tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, u, v)
                     # where a start point may reuse the cell: inside it, beyond reach
-                    sx_lo = max(tcell[0], x_l[zx] + reach)
-                    sx_hi = min(tcell[1], x_l[zx + 1] - reach)
-                    sy_lo = max(tcell[2], y_l[zy] + reach)
-                    sy_hi = min(tcell[3], y_l[zy + 1] - reach)
+                    sx_lo = max(tcell[0], gf[ax[8] + zx] + reach)
+                    sx_hi = min(tcell[1], gf[ax[8] + zx + 1] - reach)
+                    sy_lo = max(tcell[2], gf[ay[8] + zy] + reach)
+                    sy_hi = min(tcell[3], gf[ay[8] + zy + 1] - reach)
                     if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
                         sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
                         slow[k] = True
