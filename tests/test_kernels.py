@@ -107,3 +107,25 @@ def test_a_call_that_does_not_convert_is_refused_not_compiled():
         kernels.forward(p, grid, table, table, False, kernels.NO_T, kernels.NO_S,
                         kernels.NO_BOX, 0, x32, x32, np.empty(3), np.empty(3), np.nan)
     assert len(kernels.forward.signatures) == 1
+
+
+def test_strided_inputs_give_the_contiguous_results():
+    """1-D inputs of any stride go to the kernels as they are (not copied first)."""
+    model = wfc3gwcs.distortion_model("F555W", 1)
+    w = example_wcs("F555W", 1)
+    x = np.linspace(3.0, 4090.0, 3 * 9000)
+    y = np.linspace(2.0, 2045.0, 3 * 9000)
+    xs, ys = x[::3], y[::3]  # > THREAD_MIN points: split over the pool as well
+    assert not xs.flags.c_contiguous
+    X, Y = model(xs, ys)
+    Xc, Yc = model(xs.copy(), ys.copy())
+    np.testing.assert_array_equal(X, Xc)
+    np.testing.assert_array_equal(Y, Yc)
+    ra, dec = w(xs, ys)
+    rc, dc = w(xs.copy(), ys.copy())
+    np.testing.assert_array_equal(ra, rc)
+    back = w.invert(np.repeat(ra, 2)[::2], np.repeat(dec, 2)[::2])
+    np.testing.assert_array_equal(back[0], w.invert(ra, dec)[0])
+    assert np.max(np.abs(back[0] - xs)) < 1e-6
+    u, v = model.inverse(np.repeat(X, 2)[::2], np.repeat(Y, 2)[::2])
+    assert np.max(np.hypot(u - xs, v - ys)) < 1e-6

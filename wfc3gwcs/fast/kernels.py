@@ -937,23 +937,24 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         m = min(CHUNK, n - lo)
         # views of the chunk, indexed by k (see _forward)
         ai, bi, ox, oy = a_in[lo:lo + m], b_in[lo:lo + m], out_x[lo:lo + m], out_y[lo:lo + m]
+        for k in range(m):  # the inputs (of any stride) into contiguous buffers
+            xc[k] = ai[k]
+            yc[k] = bi[k]
         if sky:  # sky -> meta
             nfar = m
             if near:
                 nfar = 0
                 for k in range(m):  # branch-free
-                    xi, eta, f = _sky_to_tan_near(s, ai[k], bi[k])
-                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
+                    xi, eta, f = _sky_to_tan_near(s, xc[k], yc[k])
+                    u0[k], v0[k] = _tan_to_meta(tinv, xi, eta)
                     slow[k] = f
                     nfar += f
             for k in range(m if nfar else 0):
                 if not near or slow[k]:
-                    xi, eta = _sky_to_tan(s, ai[k], bi[k])
-                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
-        else:
-            for k in range(m):
-                xc[k] = ai[k]
-                yc[k] = bi[k]
+                    xi, eta = _sky_to_tan(s, xc[k], yc[k])
+                    u0[k], v0[k] = _tan_to_meta(tinv, xi, eta)
+            xc[:m] = u0[:m]
+            yc[:m] = v0[:m]
         # branch-free, step by step over the chunk (each step's points are independent,
         # so they pipeline): the two affine maps, then the polynomial inverse --
         # FAST_SEED_STEPS fixed-point steps and one Newton step; exact to ``tol`` where
@@ -1077,14 +1078,15 @@ def _signatures() -> dict:
     from numba import typeof, types
 
     vec = types.Array(types.float64, 1, "C", readonly=True)
+    pts = types.Array(types.float64, 1, "A", readonly=True)  # inputs: any stride
     tab = types.Array(types.float64, 2, "C", readonly=True)
     out = types.Array(types.float64, 1, "C")
     grid = typeof(unbounded_grid())
     f8, i8, b1 = types.float64, types.int64, types.boolean
     return {
-        forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, vec, vec, out, out, f8),
-        jacobian: (vec, grid, tab, tab, b1, vec, vec, out, out, out, out, f8),
-        inverse: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, vec, vec, out,
+        forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, pts, pts, out, out, f8),
+        jacobian: (vec, grid, tab, tab, b1, pts, pts, out, out, out, out, f8),
+        inverse: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, pts, pts, out,
                   out, f8, f8, i8, f8, f8),
     }
 

@@ -114,10 +114,13 @@ def inverse_affines(p: np.ndarray) -> np.ndarray:
 
 
 def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
-    """Broadcast two inputs and return them as 1-D contiguous float64 arrays and the shape.
+    """Broadcast two inputs and return them as 1-D float64 arrays and the shape.
 
-    Avoids handing numba the read-only-warning views of ``np.broadcast_arrays`` (their
-    flags send numba's dispatcher down a slow path, ~1 ms a call).
+    A 1-D input of any stride is passed as it is (the kernels read any stride; copying a
+    strided million-point input cost more than inverting it); others are flattened,
+    copied where they are not contiguous. Avoids handing numba the read-only-warning
+    views of ``np.broadcast_arrays`` (their flags send numba's dispatcher down a slow
+    path, ~1 ms a call).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
@@ -126,7 +129,7 @@ def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
         a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
         a, b = np.array(a, order="C"), np.array(b, order="C")
     shape = a.shape
-    a, b = np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1)
+    a, b = a.reshape(-1), b.reshape(-1)
     if not a.flags.writeable:
         a = a.copy()
     if not b.flags.writeable:
