@@ -972,8 +972,8 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
             u0[k], v0[k], s2[k] = _poly_newton(p, u0[k], v0[k], xc[k], yc[k])
         # the table inverse where (u, v) is farther than ``reach`` from the lines of its
         # zone (so the preimage is in that zone) and the preimage in the cell of (u, v):
-        # two Newton steps in that cell (see table_curvature); the cell is reused while
-        # points start inside it (grids). The rest: the per-point path below.
+        # a fixed-point and a Newton step in that cell (see table_curvature); the cell is
+        # reused while points start inside it (grids). The rest: the per-point path below.
         nslow = 0
         for k in range(m):
             u, v = u0[k], v0[k]
