@@ -124,6 +124,7 @@ def test_strided_inputs_give_the_contiguous_results():
     ra, dec = w(xs, ys)
     rc, dc = w(xs.copy(), ys.copy())
     np.testing.assert_array_equal(ra, rc)
+    np.testing.assert_array_equal(dec, dc)
     back = w.invert(np.repeat(ra, 2)[::2], np.repeat(dec, 2)[::2])
     np.testing.assert_array_equal(back[0], w.invert(ra, dec)[0])
     assert np.max(np.abs(back[0] - xs)) < 1e-6

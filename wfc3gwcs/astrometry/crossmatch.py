@@ -60,10 +60,10 @@ def _offset_mode(coords: SkyCoord, catalog: SkyCoord, search_radius: u.Quantity,
     b = max(bin_size.to_value(u.arcsec), r / 500.0)  # at most 1000 x 1000 cells
     nb = max(int(np.ceil(2 * r / b)), 1)
     hist, ex, ey = np.histogram2d(e, n, bins=nb, range=[[-r, r], [-r, r]])
-    k = np.unravel_index(np.argmax(hist), hist.shape)
+    k0, k1 = (int(v) for v in np.unravel_index(np.argmax(hist), hist.shape))
     # Refine: median of the pair offsets in the peak bin and its neighbours.
-    sel = ((e >= ex[max(k[0] - 1, 0)]) & (e <= ex[min(k[0] + 2, nb)])
-           & (n >= ey[max(k[1] - 1, 0)]) & (n <= ey[min(k[1] + 2, nb)]))
+    sel = ((e >= ex[max(k0 - 1, 0)]) & (e <= ex[min(k0 + 2, nb)])
+           & (n >= ey[max(k1 - 1, 0)]) & (n <= ey[min(k1 + 2, nb)]))
     return u.Quantity([np.median(e[sel]), np.median(n[sel])], u.arcsec)
 
 
