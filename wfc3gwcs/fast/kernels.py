@@ -2,8 +2,8 @@
 
 Every path evaluates the Bellini et al. (2011) solution through the kernels of this
 module -- :func:`forward` (detector -> meta, optionally -> sky), :func:`inverse` (meta or
-sky -> detector) and :func:`jacobian` (d meta / d detector) -- or through the pieces they are
-made of: the fused chains and :class:`~wfc3gwcs.wcs.fastwcs.FastWCS`, the plain models'
+sky -> detector) and :func:`jacobian` (d meta / d detector) -- or through the pieces they
+are made of: the fused chains and :class:`~wfc3gwcs.wcs.fastwcs.FastWCS`, the plain models'
 look-up table and inverses (:mod:`wfc3gwcs.models`), pixel area maps and the
 self-calibration. The formulas are those of the authors' released routine (issue 10 of the
 project; ``docs/conventions.md``), paper convention (centre of pixel (1, 1) at (0.5, 0.5)):
@@ -15,9 +15,14 @@ project; ``docs/conventions.md``), paper convention (centre of pixel (1, 1) at (
    ``yc = v + P_b(u~, v~)`` with ``u~ = (u - 2048)/2048``, ``v~ = (v - 1025)/1025``;
 3. two affine maps: chip[2] -> chip[1] (identity for chip 1), then the meta frame.
 
-Each kernel is compiled once (``nogil``, serial) and :func:`run` splits large inputs into
-contiguous chunks run by a small thread pool, so serial and threaded results are identical
-by construction and numba's threading layers are never used.
+Each kernel is compiled once, for one signature (``nogil``, serial; :func:`_signatures`),
+and :func:`run` splits large inputs into contiguous chunks run by a small thread pool, so
+serial and threaded results are identical by construction and numba's threading layers
+are never used. Within a call the kernels work in chunks of CHUNK points: what can be
+written without branches (the polynomial and its inverse, the affine maps, the TAN
+(de)projection near the tangent point) runs in passes the compiler vectorises; the table
+and the few points that need more (lines, far from the tangent point, off the chip) run
+point by point.
 
 Parameter vector ``p`` of the forward chain (pixels):
 
