@@ -907,10 +907,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
 
     Points with no preimage on the chip (non-finite, off the detector, not converged) or,
     with USE_BOX, outside ``box`` get ``fill``; returns their count. Per chunk of CHUNK
-    points, branch-free passes (vectorised by the compiler): the sky near the tangent
-    point, the polynomial inverse, the table inverse inside one cell of one zone, the
-    output; then, per point, the few that need more (far from the tangent point, the
-    iterative polynomial path, near a line or a node of the table).
+    points: branch-free passes (vectorised by the compiler) for the sky near the tangent
+    point, the affine maps and the polynomial inverse; the table inverse point by point in
+    the cell of the table-corrected position; a branch-free output pass; then
+    :func:`_inverse_point` for the few that need more (the iterative polynomial path, a
+    line within reach, a preimage outside the starting cell).
     """
     gf, gi, ax, ay = _grid(g)
     x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
