@@ -981,40 +981,54 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         # a fixed-point and a Newton step in that cell (see table_curvature); the cell is
         # reused while points start inside it (grids). The rest: the per-point path below.
         nslow = 0
-        for k in range(m):
+        k = 0
+        while k < m:
             u, v = u0[k], v0[k]
             done = NEWTON_CURVATURE * s2[k] < tol
-            if use_table and done:
-                if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
-                    if not (abs(u) < 1e15 and abs(v) < 1e15):
-                        slow[k] = True
-                        nslow += 1
-                        continue
+            if not (use_table and done):
+                slow[k] = not done
+                nslow += not done
+                k += 1
+                continue
+            if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
+                sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
+                ok = abs(u) < 1e15 and abs(v) < 1e15
+                if ok:
                     zx = _zone(gf, gi, ax, u)
                     zy = _zone(gf, gi, ay, v)
                     tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, u, v)
-                    # where a start point may reuse the cell: inside it, beyond reach
+                    # where a start point may use the cell: inside it, beyond reach
                     sx_lo = max(tcell[0], gf[ax[8] + zx] + reach)
                     sx_hi = min(tcell[1], gf[ax[8] + zx + 1] - reach)
                     sy_lo = max(tcell[2], gf[ay[8] + zy] + reach)
                     sy_hi = min(tcell[3], gf[ay[8] + zy + 1] - reach)
-                    if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
-                        sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
-                        slow[k] = True
-                        nslow += 1
-                        continue
+                    ok = u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi
+                if not ok:
+                    sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
+                    slow[k] = True
+                    nslow += 1
+                    k += 1
+                    continue
+            # the run of points from k that start in this cell (on a grid, tens)
+            e = k + 1
+            while (e < m and NEWTON_CURVATURE * s2[e] < tol and u0[e] > sx_lo
+                   and u0[e] < sx_hi and v0[e] > sy_lo and v0[e] < sy_hi):
+                e += 1
+            c0, c1, c2, c3 = tcell[0], tcell[1], tcell[2], tcell[3]
+            for j in range(k, e):  # branch-free, the cell fixed: vectorised
+                uj, vj = u0[j], v0[j]
                 # a fixed-point step (|grad T| ~ 1e-3: to ~1e-4 px), then Newton
-                x, y = _table_fixed_point(tcell, u, v)
-                dx, dy = _newton_step(tcell, x, y, u, v)
+                x, y = _table_fixed_point(tcell, uj, vj)
+                dx, dy = _newton_step(tcell, x, y, uj, vj)
                 x -= dx
                 y -= dy
-                done = ((curv * (dx * dx + dy * dy) < tol
-                         or (abs(dx) < tol and abs(dy) < tol))
-                        and x > tcell[0] and x < tcell[1] and y > tcell[2] and y < tcell[3])
-                xt[k] = x
-                yt[k] = y
-            slow[k] = not done
-            nslow += not done
+                xt[j] = x
+                yt[j] = y
+                ok = (((curv * (dx * dx + dy * dy) < tol) | ((abs(dx) < tol) & (abs(dy) < tol)))
+                      & (x > c0) & (x < c1) & (y > c2) & (y < c3))
+                slow[j] = not ok
+                nslow += not ok
+            k = e
         if not use_table:
             xt[:m] = u0[:m]
             yt[:m] = v0[:m]
