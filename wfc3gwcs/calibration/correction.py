@@ -36,7 +36,6 @@ __all__ = [
 ]
 
 
-
 @dataclass(frozen=True, eq=False)
 class Correction:
     """Kernel form of one solution's correction ``raw -> corrected`` (paper convention)."""

@@ -946,21 +946,19 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         for k in range(m):  # the inputs (of any stride) into contiguous buffers
             xc[k] = ai[k]
             yc[k] = bi[k]
-        if sky:  # sky -> meta
+        if sky:  # sky -> meta, in place (the general formulas read the inputs again)
             nfar = m
             if near:
                 nfar = 0
                 for k in range(m):  # branch-free
                     xi, eta, f = _sky_to_tan_near(s, xc[k], yc[k])
-                    u0[k], v0[k] = _tan_to_meta(tinv, xi, eta)
+                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
                     slow[k] = f
                     nfar += f
             for k in range(m if nfar else 0):
                 if not near or slow[k]:
-                    xi, eta = _sky_to_tan(s, xc[k], yc[k])
-                    u0[k], v0[k] = _tan_to_meta(tinv, xi, eta)
-            xc[:m] = u0[:m]
-            yc[:m] = v0[:m]
+                    xi, eta = _sky_to_tan(s, ai[k], bi[k])
+                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
         # branch-free, step by step over the chunk (each step's points are independent,
         # so they pipeline): the two affine maps, then the polynomial inverse --
         # FAST_SEED_STEPS fixed-point steps and one Newton step; exact to ``tol`` where

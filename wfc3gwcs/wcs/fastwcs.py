@@ -44,7 +44,6 @@ from .frames import FRAME_NAMES
 __all__ = ["FastWCS"]
 
 
-
 def _plain(args) -> bool:
     for a in args:
         if hasattr(a, "unit") or hasattr(a, "frame"):
