@@ -119,6 +119,25 @@ def _jit(func):
 _inline = njit(inline="always", error_model="numpy")
 
 
+#: Bytes left unused after each of a kernel's chunk buffers. Buffers allocated one after
+#: the other sit next to each other in memory, and then the vectorised passes reading one
+#: and writing another often ran their scalar fallback instead (measured: the inverse 1.5x
+#: slower, depending on where the allocator happened to put them); 4 KiB apart they do not.
+_BUFFER_GAP = 4096
+
+
+@_inline
+def _floats(c):
+    """A float64 work buffer of ``c`` values, followed by _BUFFER_GAP unused bytes."""
+    return np.empty(c + _BUFFER_GAP // 8)[:c]
+
+
+@_inline
+def _flags(c):
+    """A boolean work buffer of ``c`` values, followed by _BUFFER_GAP unused bytes."""
+    return np.empty(c + _BUFFER_GAP, dtype=np.bool_)[:c]
+
+
 # -- polynomial ------------------------------------------------------------------------
 
 @_inline
@@ -690,10 +709,11 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
     a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     n = x.size
-    u = np.empty(min(CHUNK, n))
-    v = np.empty(min(CHUNK, n))
-    good = np.empty(min(CHUNK, n), dtype=np.bool_)
-    far = np.empty(min(CHUNK, n), dtype=np.bool_)
+    c = min(CHUNK, n)
+    u = _floats(c)
+    v = _floats(c)
+    good = _flags(c)
+    far = _flags(c)
     bad = 0
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
@@ -929,15 +949,15 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
     c = min(CHUNK, n)
-    xc = np.empty(c)
-    yc = np.empty(c)
-    u0 = np.empty(c)
-    v0 = np.empty(c)
-    s2 = np.empty(c)
-    xt = np.empty(c)
-    yt = np.empty(c)
-    slow = np.empty(c, dtype=np.bool_)
-    keep = np.empty(c, dtype=np.bool_)
+    xc = _floats(c)
+    yc = _floats(c)
+    u0 = _floats(c)
+    v0 = _floats(c)
+    s2 = _floats(c)
+    xt = _floats(c)
+    yt = _floats(c)
+    slow = _flags(c)
+    keep = _flags(c)
     bad = 0
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
