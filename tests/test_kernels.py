@@ -130,3 +130,31 @@ def test_strided_inputs_give_the_contiguous_results():
     assert np.max(np.abs(back[0] - xs)) < 1e-6
     u, v = model.inverse(np.repeat(X, 2)[::2], np.repeat(Y, 2)[::2])
     assert np.max(np.hypot(u - xs, v - ys)) < 1e-6
+
+
+@njit
+def _cells_both(g, v, axis, own_z, own_i, scan_z, scan_i):
+    gf, gi, ax, ay = kernels._grid(g)
+    a = ax if axis == 0 else ay
+    for k in range(v.size):
+        own_z[k], own_i[k] = kernels._own_cell(gf, gi, a, v[k])
+        scan_z[k] = kernels._zone(gf, gi, a, v[k])
+        scan_i[k] = kernels._interval(gf, gi, a, scan_z[k], v[k])
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_cell_bucket_lookup_equals_zone_then_interval(chip, rng):
+    # the one-comparison lookup of a point's cell and the zone-then-interval arithmetic
+    # agree everywhere: at every node and line, one ulp either side, and at random
+    grid = wfc3gwcs.distortion_model("F814W", chip).table.grid
+    g = grid.kernel_arrays
+    for axis, (edges, nodes) in enumerate([(grid.x_edges, grid.x_nodes),
+                                           (grid.y_edges, grid.y_nodes)]):
+        marks = np.concatenate([np.asarray(edges, float), np.asarray(nodes, float)])
+        v = np.concatenate([marks, np.nextafter(marks, np.inf), np.nextafter(marks, -np.inf),
+                            rng.uniform(edges[0] - 50, edges[-1] + 50, 200_000),
+                            [-1e9, 1e9]])
+        out = [np.empty(v.size, dtype=np.int64) for _ in range(4)]
+        _cells_both(g, v, axis, *out)
+        np.testing.assert_array_equal(out[0], out[2])
+        np.testing.assert_array_equal(out[1], out[3])

@@ -187,8 +187,10 @@ def _poly_residual(p, u, v, xc, yc):
 # (slices narrower than half the narrowest zone, so a point's zone is its slice's or a
 # neighbour); 17: ``(origin, 1 / slice width)`` of both axes; 18-21: each zone as a
 # half-open range ``[lo, hi)`` (the rule at lines applied; +-1e300 at the detector edges),
-# x then y. Zones, node intervals and cells are found by index arithmetic and two
-# comparisons, not by scans.
+# x then y; 22-29: per axis the cell bucket table of :func:`_own_cell` (node interval
+# below and above each bucket's threshold, the threshold, the zone of each interval); 30:
+# its frame (origin, 1 / bucket width, last bucket) per axis. Zones, node intervals and
+# cells are found by index arithmetic and comparisons, not by scans.
 
 
 #: The fields of a kernel grid, in order, and whether each holds floats or integers.
@@ -198,9 +200,12 @@ GRID_FIELDS: tuple[tuple[str, type], ...] = (
     ("y_edges", float), ("y_start", int), ("y_count", int), ("y_nodes", float),
     ("y_per_px", float), ("y_inv_span", float), ("y_lines", float),
     ("upper", int), ("x_bucket", int), ("y_bucket", int), ("bucket_frame", float),
-    ("x_zone_lo", float), ("x_zone_hi", float), ("y_zone_lo", float), ("y_zone_hi", float))
-_N_FLOAT = sum(kind is float for _, kind in GRID_FIELDS)  # 15
-_N_INT = len(GRID_FIELDS) - _N_FLOAT  # 7
+    ("x_zone_lo", float), ("x_zone_hi", float), ("y_zone_lo", float), ("y_zone_hi", float),
+    ("x_cell_lo", int), ("x_cell_hi", int), ("x_cell_thr", float), ("x_zone_of", int),
+    ("y_cell_lo", int), ("y_cell_hi", int), ("y_cell_thr", float), ("y_zone_of", int),
+    ("cell_frame", float))
+_N_FLOAT = sum(kind is float for _, kind in GRID_FIELDS)  # 18
+_N_INT = len(GRID_FIELDS) - _N_FLOAT  # 13
 
 
 class KernelGrid(NamedTuple):
@@ -208,10 +213,10 @@ class KernelGrid(NamedTuple):
     zone edges, first node and node count of each zone, node positions, cells per pixel,
     1/(node spacing), the lines (with +-inf ends); then which zone owns a point on a line
     (``upper``: 1 right of/above), the bucket index of zones for direct lookup and its
-    frame (origin, 1/width per axis), and each zone as a half-open range
-    (:data:`GRID_FIELDS`).
+    frame (origin, 1/width per axis), each zone as a half-open range, and per axis the
+    cell bucket table of a point's node interval (:func:`_cell_buckets`; :data:`GRID_FIELDS`).
 
-    Packed into two arrays, so that a kernel call unpacks two arrays, not 22 (~3 us a
+    Packed into two arrays, so that a kernel call unpacks two arrays, not 31 (~3 us a
     call): ``floats`` holds the float fields one after the other, ``ints`` their offsets
     (``_N_FLOAT + 1`` values), the offsets of the integer fields within ``ints``
     (``_N_INT + 1``), then the integer fields. :meth:`field` reads one field back.
@@ -222,7 +227,7 @@ class KernelGrid(NamedTuple):
 
     @classmethod
     def pack(cls, arrays) -> KernelGrid:
-        """The grid of the 22 field arrays, in the order of :data:`GRID_FIELDS`."""
+        """The grid of the field arrays, in the order of :data:`GRID_FIELDS`."""
         floats = [np.asarray(a, dtype=float) for a, (_, kind) in zip(arrays, GRID_FIELDS,
                                                                       strict=True)
                   if kind is float]
@@ -268,13 +273,59 @@ def grid_arrays(grid) -> KernelGrid:
         hi = edges[1:].copy() if upper else np.nextafter(edges[1:], np.inf)
         lo[0], hi[-1] = -1e300, 1e300
         return ((edges, start, cells, nodes, per_px, inv_span, lines),
-                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi))
+                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi),
+                _cell_buckets(edges, start, cells, nodes, upper))
 
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
-    ax, bx, fx, zx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
-    ay, by, fy, zy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
+    ax, bx, fx, zx, cx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
+    ay, by, fy, zy, cy = axis(grid.y_edges, grid.y_cells, grid.y_nodes, upper[1])
     return KernelGrid.pack((*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
-                            np.array([*fx, *fy]), *zx, *zy))
+                            np.array([*fx, *fy]), *zx, *zy, *cx[:4], *cy[:4],
+                            np.array([*cx[4], *cy[4]])))
+
+
+def _cell_buckets(edges, start, cells, nodes, upper) -> tuple:
+    """One axis's bucket table of :func:`_own_cell`: ``(lo, hi, thr, zone_of, frame)``.
+
+    A point's node interval in its own zone changes only at breakpoints: the inner nodes
+    of each zone and the lines (at ``v >= line`` if a line belongs to the zone above it,
+    at ``v > line`` otherwise). The buckets are narrower than half the closest two
+    breakpoints, so each holds at most one: a point's interval is its bucket's ``lo``, or
+    ``hi`` if it is at or beyond the bucket's threshold ``thr``. A bucket is found by the
+    kernels' own arithmetic, so the table and the lookup agree to the last bit.
+    """
+    zone_of = np.repeat(np.arange(cells.size), cells).astype(np.int64)
+    points, after = [], []  # breakpoints and the interval from each on
+    for z, (s0, n) in enumerate(zip(start, cells, strict=True)):
+        if z > 0:
+            line = edges[z]
+            points.append(line if upper else np.nextafter(line, np.inf))
+            after.append(s0)
+        for j in range(1, n - 1):  # inner nodes
+            points.append(nodes[s0 + j])
+            after.append(s0 + j)
+    points, after = np.array(points, dtype=float), np.array(after, dtype=np.int64)
+    span = edges[-1] - edges[0]
+    gap = np.diff(points).min() if points.size > 1 else span
+    if not (np.all(np.diff(points) > 0) and gap > 0):
+        raise ValueError("grid breakpoints (inner nodes and lines) must increase strictly")
+    origin, inv_w = float(edges[0]), 1.0 / (0.5 * min(gap, span))
+    count = int(np.ceil(span * inv_w)) + 1
+    last = float(count - 1)
+    bucket = [int(min(max((t - origin) * inv_w, 0.0), last)) for t in points]
+    if len(set(bucket)) != len(bucket):
+        raise ValueError("two grid breakpoints fall in one bucket")  # cannot happen
+    lo = np.zeros(count, dtype=np.int64)
+    thr = np.full(count, np.inf)
+    cur = 0
+    for b in range(count):
+        lo[b] = cur
+        if b in bucket:
+            k = bucket.index(b)
+            thr[b], cur = points[k], after[k]
+    hi = np.concatenate([lo[1:], [cur]])
+    hi = np.where(np.isfinite(thr), hi, lo)
+    return lo, hi, thr, zone_of, (origin, inv_w, last)
 
 
 def unbounded_grid() -> KernelGrid:
@@ -283,9 +334,12 @@ def unbounded_grid() -> KernelGrid:
     def axis():
         return (np.array([-np.inf, np.inf]), np.zeros(1, np.int64), np.ones(1, np.int64),
                 np.zeros(1), np.zeros(1), np.zeros(1), np.array([-np.inf, np.inf]))
+    cells = (np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([np.inf]),
+             np.zeros(1, np.int64))
     return KernelGrid.pack((*axis(), *axis(), np.ones(2, np.int64), np.zeros(1, np.int64),
                             np.zeros(1, np.int64), np.zeros(4),
-                            *[np.array([-1e300]), np.array([1e300])] * 2))
+                            *[np.array([-1e300]), np.array([1e300])] * 2, *cells, *cells,
+                            np.zeros(6)))
 
 
 def table_curvature(g, table_x, table_y) -> float:
@@ -311,7 +365,9 @@ def table_curvature(g, table_x, table_y) -> float:
 # KernelGrid and a tuple of where the axis's fields are in them (:func:`_grid`):
 #  0 edges (in gf), 1 their count, 2 start (in gi), 3 count (in gi), 4 nodes (in gf),
 #  5 their count, 6 per_px, 7 inv_span, 8 lines (in gf), 9 bucket (in gi), 10 its size,
-#  11 zone_lo, 12 zone_hi (in gf), 13 bucket origin, 14 1 / bucket width, 15 upper.
+#  11 zone_lo, 12 zone_hi (in gf), 13 bucket origin, 14 1 / bucket width, 15 upper,
+#  16 cell_lo, 17 cell_hi (in gi), 18 cell_thr (in gf), 19 zone_of (in gi), 20 cell bucket
+#  origin, 21 1 / its width, 22 its last bucket.
 # Indices into the fields are written ``gf[ax[k] + i]``: no array views to build, so the
 # kernels compile faster than with one array per field.
 
@@ -323,12 +379,15 @@ def _grid(g):
     gf, gi = g.floats, g.ints
     j = _N_FLOAT + 1
     fr = gi[10]  # bucket_frame
+    cf = gi[17]  # cell_frame
     up = gi[j + 4]  # upper
     ax = (gi[0], gi[1] - gi[0], gi[j], gi[j + 1], gi[1], gi[2] - gi[1], gi[2], gi[3], gi[4],
-          gi[j + 5], gi[j + 6] - gi[j + 5], gi[11], gi[12], gf[fr], gf[fr + 1], gi[up])
+          gi[j + 5], gi[j + 6] - gi[j + 5], gi[11], gi[12], gf[fr], gf[fr + 1], gi[up],
+          gi[j + 7], gi[j + 8], gi[15], gi[j + 9], gf[cf], gf[cf + 1], gf[cf + 2])
     ay = (gi[5], gi[6] - gi[5], gi[j + 2], gi[j + 3], gi[6], gi[7] - gi[6], gi[7], gi[8],
           gi[9], gi[j + 6], gi[j + 7] - gi[j + 6], gi[13], gi[14], gf[fr + 2], gf[fr + 3],
-          gi[up + 1])
+          gi[up + 1], gi[j + 10], gi[j + 11], gi[16], gi[j + 12], gf[cf + 3], gf[cf + 4],
+          gf[cf + 5])
     return gf, gi, ax, ay
 
 
@@ -362,6 +421,17 @@ def _interval(gf, gi, ax, z, v):
     k -= (k > 0) & (v < gf[ax[4] + s0 + k])
     k += (k < last) & (v >= gf[ax[4] + min(s0 + k + 1, ax[5] - 1)])
     return s0 + k
+
+
+@_inline
+def _own_cell(gf, gi, ax, v):
+    """``(zone, i0)`` of finite ``v`` in its own zone: the same as :func:`_zone` then
+    :func:`_interval`, found in the cell bucket table (:func:`_cell_buckets`) with one
+    comparison, no dependence on the zone. Branch-free."""
+    b = int(min(max((v - ax[20]) * ax[21], 0.0), ax[22]))
+    i0 = gi[ax[16] + b]
+    i0 += (v >= gf[ax[18] + b]) * (gi[ax[17] + b] - i0)
+    return gi[ax[19] + i0], i0
 
 
 @_inline
@@ -403,10 +473,8 @@ def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
 @_inline
 def _table_at(gf, gi, ax, ay, tx, ty, x, y):
     """Table values and Jacobian at (x, y), each point in its own zone."""
-    zx = _zone(gf, gi, ax, x)
-    zy = _zone(gf, gi, ay, y)
-    i0 = _interval(gf, gi, ax, zx, x)
-    j0 = _interval(gf, gi, ay, zy, y)
+    i0 = _own_cell(gf, gi, ax, x)[1]
+    j0 = _own_cell(gf, gi, ay, y)[1]
     kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
     t = (x - gf[ax[4] + i0]) * kx
     s = (y - gf[ay[4] + j0]) * ky
@@ -438,11 +506,9 @@ def _snap(lo, hi, first, last, v, slack, upper):
 
 
 @_inline
-def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, x, y):
-    """The bilinear cell of (x, y) in zones (zx, zy): its extent, origin node, 1/spans
-    and the corner values of both tables. Branch-free."""
-    i0 = _interval(gf, gi, ax, zx, x)
-    j0 = _interval(gf, gi, ay, zy, y)
+def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0):
+    """The bilinear cell of node intervals (i0, j0) in zones (zx, zy): its extent, origin
+    node, 1/spans and the corner values of both tables. Branch-free."""
     xlo, xhi = _extent(gf, gi, ax, zx, i0)
     ylo, yhi = _extent(gf, gi, ay, zy, j0)
     return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0], gf[ax[7] + i0], gf[ay[7] + j0],
@@ -739,10 +805,8 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                 # The cell of the previous point is reused while points stay in it (a grid
                 # of points stays ~100 points in each): the same nodes, the same numbers.
                 if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
-                    zx = _zone(gf, gi, ax, xp)
-                    zy = _zone(gf, gi, ay, yp)
-                    i0 = _interval(gf, gi, ax, zx, xp)
-                    j0 = _interval(gf, gi, ay, zy, yp)
+                    zx, i0 = _own_cell(gf, gi, ax, xp)
+                    zy, j0 = _own_cell(gf, gi, ay, yp)
                     cx_lo, cx_hi = _cell_range(gf, gi, ax, zx, i0)
                     cy_lo, cy_hi = _cell_range(gf, gi, ay, zy, j0)
                     kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
@@ -882,7 +946,9 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
             conv = False
             for _ in range(max_iter):
                 if load:
-                    cell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, xs, ys)
+                    cell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy,
+                                       _interval(gf, gi, ax, zx, xs),
+                                       _interval(gf, gi, ay, zy, ys))
                     czx, czy = zx, zy
                 sx, sy = _newton_step(cell, xs, ys, u, v)
                 xs -= sx
@@ -1012,9 +1078,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
                 ok = abs(u) < 1e15 and abs(v) < 1e15
                 if ok:
-                    zx = _zone(gf, gi, ax, u)
-                    zy = _zone(gf, gi, ay, v)
-                    tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, u, v)
+                    zx, i0 = _own_cell(gf, gi, ax, u)
+                    zy, j0 = _own_cell(gf, gi, ay, v)
+                    tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
                     # where a start point may use the cell: inside it, beyond reach
                     sx_lo = max(tcell[0], gf[ax[8] + zx] + reach)
                     sx_hi = min(tcell[1], gf[ax[8] + zx + 1] - reach)
