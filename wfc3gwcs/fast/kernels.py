@@ -295,16 +295,17 @@ def _cell_buckets(edges, start, cells, nodes, upper) -> tuple:
     kernels' own arithmetic, so the table and the lookup agree to the last bit.
     """
     zone_of = np.repeat(np.arange(cells.size), cells).astype(np.int64)
-    points, after = [], []  # breakpoints and the interval from each on
+    marks: list[float] = []  # breakpoints
+    nexts: list[int] = []  # the interval from each on
     for z, (s0, n) in enumerate(zip(start, cells, strict=True)):
         if z > 0:
             line = edges[z]
-            points.append(line if upper else np.nextafter(line, np.inf))
-            after.append(s0)
+            marks.append(line if upper else np.nextafter(line, np.inf))
+            nexts.append(s0)
         for j in range(1, n - 1):  # inner nodes
-            points.append(nodes[s0 + j])
-            after.append(s0 + j)
-    points, after = np.array(points, dtype=float), np.array(after, dtype=np.int64)
+            marks.append(nodes[s0 + j])
+            nexts.append(s0 + j)
+    points, after = np.array(marks, dtype=float), np.array(nexts, dtype=np.int64)
     span = edges[-1] - edges[0]
     gap = np.diff(points).min() if points.size > 1 else span
     if not (np.all(np.diff(points) > 0) and gap > 0):
