@@ -158,3 +158,12 @@ def test_cell_bucket_lookup_equals_zone_then_interval(chip, rng):
         _cells_both(g, v, axis, *out)
         np.testing.assert_array_equal(out[0], out[2])
         np.testing.assert_array_equal(out[1], out[3])
+
+
+def test_a_grid_too_fine_for_the_cell_buckets_is_refused_by_name():
+    # a zone 1e-9 px wide would need 8e12 buckets: refused, naming the two positions
+    grid = wfc3gwcs.models.LithographicGrid(
+        x_edges=np.array([0.0, 100.0, 100.0 + 1e-9, 4096.0]), x_cells=np.array([1, 1, 2]),
+        y_edges=np.array([0.0, 2051.0]), y_cells=np.array([2]))
+    with pytest.raises(ValueError, match=r"100\.0.* px apart"):
+        kernels.grid_arrays(grid)

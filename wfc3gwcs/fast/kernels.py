@@ -264,6 +264,7 @@ def grid_arrays(grid) -> KernelGrid:
             for i in range(s0, s0 + n - 1):
                 inv_span[i] = 1.0 / (nodes[i + 1] - nodes[i])
         lines = np.concatenate([[-np.inf], edges[1:-1], [np.inf]])
+        cell_buckets = _cell_buckets(edges, start, cells, nodes, upper)  # checks spacing
         width = 0.5 * np.diff(edges).min()
         count = int(np.ceil((edges[-1] - edges[0]) / width)) + 1
         lows = edges[0] + width * np.arange(count)
@@ -273,8 +274,7 @@ def grid_arrays(grid) -> KernelGrid:
         hi = edges[1:].copy() if upper else np.nextafter(edges[1:], np.inf)
         lo[0], hi[-1] = -1e300, 1e300
         return ((edges, start, cells, nodes, per_px, inv_span, lines),
-                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi),
-                _cell_buckets(edges, start, cells, nodes, upper))
+                bucket.astype(np.int64), (edges[0], 1.0 / width), (lo, hi), cell_buckets)
 
     upper = (grid.x_line_zone == "upper", grid.y_line_zone == "upper")
     ax, bx, fx, zx, cx = axis(grid.x_edges, grid.x_cells, grid.x_nodes, upper[0])
@@ -282,6 +282,10 @@ def grid_arrays(grid) -> KernelGrid:
     return KernelGrid.pack((*ax, *ay, np.array(upper, dtype=np.int64), bx, by,
                             np.array([*fx, *fy]), *zx, *zy, *cx[:4], *cy[:4],
                             np.array([*cx[4], *cy[4]])))
+
+
+#: Most buckets an axis's cell bucket table may have (:func:`_cell_buckets`).
+_MAX_BUCKETS = 1 << 20
 
 
 def _cell_buckets(edges, start, cells, nodes, upper) -> tuple:
@@ -307,9 +311,14 @@ def _cell_buckets(edges, start, cells, nodes, upper) -> tuple:
             nexts.append(s0 + j)
     points, after = np.array(marks, dtype=float), np.array(nexts, dtype=np.int64)
     span = edges[-1] - edges[0]
-    gap = np.diff(points).min() if points.size > 1 else span
-    if not (np.all(np.diff(points) > 0) and gap > 0):
-        raise ValueError("grid breakpoints (inner nodes and lines) must increase strictly")
+    gaps = np.diff(points)
+    gap = gaps.min() if points.size > 1 else span
+    if not gap > 0 or span / gap > _MAX_BUCKETS / 2:
+        k = int(np.argmin(gaps))
+        raise ValueError(
+            f"grid nodes and lines {points[k]!r} and {points[k + 1]!r} (paper pixels) are"
+            f" {gap!r} px apart; the kernels need them more than {2 * span / _MAX_BUCKETS:g}"
+            " px apart, increasing")
     origin, inv_w = float(edges[0]), 1.0 / (0.5 * min(gap, span))
     count = int(np.ceil(span * inv_w)) + 1
     last = float(count - 1)
