@@ -95,6 +95,7 @@ def test_each_kernel_is_compiled_for_one_signature():
     np.testing.assert_array_equal(model(ro_x, ro_y)[0], model(x, y)[0])
     assert len(kernels.forward.signatures) == 1
     assert len(kernels.inverse.signatures) == 1
+    assert len(kernels.inverse_points.signatures) <= 1  # compiled only when needed
 
 
 def test_a_call_that_does_not_convert_is_refused_not_compiled():
@@ -167,3 +168,19 @@ def test_a_grid_too_fine_for_the_cell_buckets_is_refused_by_name():
         y_edges=np.array([0.0, 2051.0]), y_cells=np.array([2]))
     with pytest.raises(ValueError, match=r"100\.0.* px apart"):
         kernels.grid_arrays(grid)
+
+
+def test_points_left_to_the_per_point_kernel_all_come_back(monkeypatch):
+    # 30000 points on a lithographic line all go to inverse_points; with room for one
+    # chunk of them at a time the inverse stops and resumes 15 times: the same numbers,
+    # and each point's own position back
+    model = wfc3gwcs.distortion_model("F775W", 2)
+    y = np.linspace(1.0, 2049.0, 30000)
+    x = np.full_like(y, 23.5 - 0.5 + 675.0)  # astropy pixels, on the line x = 698.5
+    X, Y = model(x, y)
+    xi, yi = model.inverse(X, Y)
+    monkeypatch.setattr(kernels, "PENDING", kernels.CHUNK)
+    xj, yj = model.inverse(X, Y)
+    np.testing.assert_array_equal(xi, xj)
+    np.testing.assert_array_equal(yi, yj)
+    assert np.max(np.abs(xi - x)) < 1e-6 and np.max(np.abs(yi - y)) < 1e-6

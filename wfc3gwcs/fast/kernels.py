@@ -49,6 +49,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
@@ -68,6 +69,8 @@ __all__ = [
     "forward",
     "grid_arrays",
     "inverse",
+    "inverse_chunk",
+    "inverse_points",
     "jacobian",
     "run",
     "sky_params",
@@ -906,11 +909,9 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     """The inverse of one point the branch-free passes of :func:`_inverse` left: the
     polynomial's from (xc, yc) by Newton to convergence (unless ``poly_done``: then
     (u, v) is its solution), then the table's in every zone within ``reach``. Returns
-    ``(x, y, ok)`` (paper convention, before the chip check).
-
-    A function of its own (not inlined): it runs for few points, and compiling it once
-    apart from the kernel keeps the kernel small (issue 13's first use). Its arrays'
-    reference counts cost some 50 atomic updates a call.
+    ``(x, y, ok)`` (paper convention, before the chip check). Called by
+    :func:`_inverse_points`, the kernel of the points :func:`_inverse` leaves; a function
+    of its own (not inlined), which halves that kernel's compile time.
     """
     gf, gi, ax, ay = _grid(g)
     czx, czy = -1, -1  # the zones of the cell in use: none yet
@@ -994,20 +995,24 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     return u, v, ok
 
 
-_inverse_point_c = None  # the compiled _inverse_point (set with the kernels, below)
-
-
 def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
-             out_y, fill, tol, max_iter, zone_slack, edge_slack):
+             out_y, fill, tol, max_iter, zone_slack, edge_slack, pending, start):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
 
     Points with no preimage on the chip (non-finite, off the detector, not converged) or,
     with USE_BOX, outside ``box`` get ``fill``; returns their count. Per chunk of CHUNK
     points: branch-free passes (vectorised by the compiler) for the sky near the tangent
     point, the affine maps and the polynomial inverse; the table inverse point by point in
-    the cell of the table-corrected position; a branch-free output pass; then
-    :func:`_inverse_point` for the few that need more (the iterative polynomial path, a
-    line within reach, a preimage outside the starting cell).
+    the cell of the table-corrected position; a branch-free output pass. The few points
+    that need more (far from the tangent point, the iterative polynomial path, a line
+    within reach, a preimage outside the starting cell) are left to
+    :func:`_inverse_points`: their indices go into ``pending``, their outputs are not
+    written.
+
+    Starts at point ``start`` (a chunk boundary) and stops before a chunk whose points
+    might overflow ``pending`` (of at least CHUNK places). Returns ``(bad, npending,
+    stop)``: the count of points given ``fill``, of indices in ``pending``, and where it
+    stopped (``a_in.size`` when done). :func:`inverse_chunk` runs the two kernels.
     """
     gf, gi, ax, ay = _grid(g)
     x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
@@ -1035,8 +1040,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     slow = _flags(c)
     keep = _flags(c)
     bad = 0
-    for lo in range(0, n, CHUNK):
+    npend = 0
+    for lo in range(start, n, CHUNK):
         m = min(CHUNK, n - lo)
+        if npend + m > pending.size:
+            return bad, npend, lo
         # views of the chunk, indexed by k (see _forward)
         ai, bi, ox, oy = a_in[lo:lo + m], b_in[lo:lo + m], out_x[lo:lo + m], out_y[lo:lo + m]
         for k in range(m):  # the inputs (of any stride) into contiguous buffers
@@ -1051,10 +1059,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
                     slow[k] = f
                     nfar += f
+            # points beyond the series' reach: left to _inverse_points (NaN, so that the
+            # passes below take them as slow)
             for k in range(m if nfar else 0):
                 if not near or slow[k]:
-                    xi, eta = _sky_to_tan(s, ai[k], bi[k])
-                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
+                    xc[k] = yc[k] = math.nan
         # branch-free, step by step over the chunk (each step's points are independent,
         # so they pipeline): the two affine maps, then the polynomial inverse --
         # FAST_SEED_STEPS fixed-point steps and one Newton step; exact to ``tol`` where
@@ -1143,32 +1152,75 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 oy[k] = fill
         bad += nfill
         for k in range(m if nslow else 0):
-            if not slow[k]:
-                continue
-            u, v, ok = _inverse_point_c(p, g, tx, ty, use_table, reach, curv, tol, max_iter,
-                                        zone_slack, xc[k], yc[k], u0[k], v0[k],
-                                        NEWTON_CURVATURE * s2[k] < tol)
-            xo, yo = 0.0, 0.0
-            if ok:
-                ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
-                      and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
-            if ok:
-                xo = min(max(u, x_lo), x_hi) - p[0]
-                yo = min(max(v, y_lo), y_hi) - p[1]
-                ok = xo >= b0 and xo <= b1 and yo >= b2 and yo <= b3
-            if ok:
-                ox[k] = xo
-                oy[k] = yo
-            else:
-                ox[k] = fill
-                oy[k] = fill
-                bad += 1
+            if slow[k]:
+                pending[npend] = lo + k
+                npend += 1
+    return bad, npend, n
+
+
+def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in,
+                    idx, out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
+    """The points ``idx`` of :func:`_inverse`'s inputs that it left, one by one, through
+    the same steps and :func:`_inverse_point`: sky -> meta (the series near the tangent
+    point, else the general formulas), the affine maps, the polynomial's fixed-point and
+    Newton steps, then the iterative paths. Writes their outputs; returns the count given
+    ``fill``.
+
+    A kernel of its own, called (from :func:`inverse_chunk`) only when a call has such
+    points: compiled apart, it keeps :func:`_inverse` small (issue 13's first use).
+    """
+    gf, _gi, ax, ay = _grid(g)
+    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
+    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
+    use_box = (mode & USE_BOX) != 0
+    b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
+    if not use_box:
+        b0, b1, b2, b3 = -math.inf, math.inf, -math.inf, math.inf
+    sky = (mode & INVERSE_SKY) != 0
+    near = s[4] == math.pi
+    bad = 0
+    for i in range(idx.size):
+        k = idx[i]
+        A, B = a_in[k], b_in[k]
+        if sky:
+            far = True
+            if near:
+                xi, eta, far = _sky_to_tan_near(s, A, B)
+            if far:
+                xi, eta = _sky_to_tan(s, A, B)
+            A, B = _tan_to_meta(tinv, xi, eta)
+        x1 = q[0] * A + q[1] * B + q[4]
+        y1 = q[2] * A + q[3] * B + q[5]
+        xc = q[6] * x1 + q[7] * y1 + q[10]
+        yc = q[8] * x1 + q[9] * y1 + q[11]
+        u0, v0 = xc, yc
+        for _ in range(FAST_SEED_STEPS):
+            u0, v0 = _poly_fixed_point(p, u0, v0, xc, yc)
+        u0, v0, s2 = _poly_newton(p, u0, v0, xc, yc)
+        u, v, ok = _inverse_point_c(p, g, tx, ty, use_table, reach, curv, tol, max_iter,
+                                    zone_slack, xc, yc, u0, v0, NEWTON_CURVATURE * s2 < tol)
+        xo, yo = 0.0, 0.0
+        if ok:
+            ok = (u >= x_lo - edge_slack and u <= x_hi + edge_slack
+                  and v >= y_lo - edge_slack and v <= y_hi + edge_slack)
+        if ok:
+            xo = min(max(u, x_lo), x_hi) - p[0]
+            yo = min(max(v, y_lo), y_hi) - p[1]
+            ok = xo >= b0 and xo <= b1 and yo >= b2 and yo <= b3
+        if ok:
+            out_x[k] = xo
+            out_y[k] = yo
+        else:
+            out_x[k] = fill
+            out_y[k] = fill
+            bad += 1
     return bad
 
 
-_inverse_point_c = _jit(_inverse_point)
+_inverse_point_c = _jit(_inverse_point)  # compiled once, apart (not inlined)
 forward = _jit(_forward)
 inverse = _jit(_inverse)
+inverse_points = _jit(_inverse_points)
 jacobian = _jit(_jacobian)
 
 #: Placeholders for the kernels' optional array arguments: no box, no tangent-plane or sky
@@ -1195,13 +1247,16 @@ def _signatures() -> dict:
     pts = types.Array(types.float64, 1, "A", readonly=True)  # inputs: any stride
     tab = types.Array(types.float64, 2, "C", readonly=True)
     out = types.Array(types.float64, 1, "C")
+    idx = types.Array(types.int64, 1, "C")
     grid = typeof(unbounded_grid())
     f8, i8, b1 = types.float64, types.int64, types.boolean
     return {
         forward: (vec, grid, tab, tab, b1, vec, vec, vec, i8, pts, pts, out, out, f8),
         jacobian: (vec, grid, tab, tab, b1, pts, pts, out, out, out, out, f8),
         inverse: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, pts, pts, out,
-                  out, f8, f8, i8, f8, f8),
+                  out, f8, f8, i8, f8, f8, idx, i8),
+        inverse_points: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, pts, pts,
+                         idx, out, out, f8, f8, i8, f8, f8),
     }
 
 
@@ -1210,8 +1265,40 @@ def _ready(kernel) -> None:
     compiling others: a call whose arguments do not convert to it raises ``TypeError``."""
     if kernel.signatures and not kernel._can_compile:
         return
-    kernel.compile(_signatures()[kernel])
-    kernel.disable_compile()
+    with _READY_LOCK:  # threads of one call may ask at once (inverse_points)
+        if not kernel._can_compile:
+            return
+        kernel.compile(_signatures()[kernel])
+        kernel.disable_compile()
+
+
+_READY_LOCK = threading.Lock()
+
+
+#: Places for the indices :func:`inverse` leaves to :func:`inverse_points` in one go (a
+#: call with more stops and resumes after them).
+PENDING: int = 4 * CHUNK
+
+
+def inverse_chunk(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
+    """Run :func:`inverse` and, for the points it leaves, :func:`inverse_points` over one
+    contiguous stretch of points; returns the count of points given ``fill``.
+
+    The per-point kernel is compiled (or loaded from the cache) only when a call has
+    such points.
+    """
+    a, b = inputs
+    pending = np.empty(max(1, min(a.size, PENDING)), dtype=np.int64)  # >= one chunk
+    bad, start = 0, 0
+    while True:
+        nbad, npend, stop = inverse(*head, a, b, *outputs, *tail, pending, start)
+        bad += nbad
+        if npend:
+            _ready(inverse_points)
+            bad += inverse_points(*head, a, b, pending[:npend], *outputs, *tail)
+        if stop >= a.size:
+            return int(bad)
+        start = stop
 
 #: Inputs of at least this many points are split over the thread pool.
 THREAD_MIN: int = 4096
@@ -1239,12 +1326,18 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
     if kernel._can_compile:
         _ready(kernel)
     n = inputs[0].size
-    if n < THREAD_MIN:  # the calling thread, on the arrays as given (no slicing set-up)
+    if kernel is inverse:
+        def call(lo, hi):
+            return inverse_chunk(head, tuple(a[lo:hi] for a in inputs),
+                                 tuple(a[lo:hi] for a in outputs), tail)
+    else:
+        def call(lo, hi):
+            return kernel(*head, *(a[lo:hi] for a in inputs), *(a[lo:hi] for a in outputs),
+                          *tail)
+    if n < THREAD_MIN:  # the calling thread
+        if kernel is inverse:
+            return inverse_chunk(head, inputs, outputs, tail)
         return int(kernel(*head, *inputs, *outputs, *tail))
-
-    def call(lo, hi):
-        return kernel(*head, *(a[lo:hi] for a in inputs), *(a[lo:hi] for a in outputs),
-                      *tail)
 
     parts = min(_WORKERS, n // (THREAD_MIN // 2))
     if parts < 2:
