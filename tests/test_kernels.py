@@ -184,3 +184,25 @@ def test_points_left_to_the_per_point_kernel_all_come_back(monkeypatch):
     np.testing.assert_array_equal(xi, xj)
     np.testing.assert_array_equal(yi, yj)
     assert np.max(np.abs(xi - x)) < 1e-6 and np.max(np.abs(yi - y)) < 1e-6
+
+
+def test_a_native_pole_longitude_other_than_180_deg_matches_gwcs(rng):
+    # no WFC3 header has one; the kernels then use the general (de)projection formulas,
+    # and the inverse takes every point through inverse_points
+    from astropy.modeling.rotations import RotateNative2Celestial
+    from gwcs import WCS
+
+    w = example_wcs()
+    rot = [m for m in w.pipeline[-2].transform.traverse_postorder()
+           if isinstance(m, RotateNative2Celestial)]
+    assert len(rot) == 1
+    rot[0].lon_pole = 170.0
+    x, y = rng.uniform(0.0, 4095.0, 5000), rng.uniform(0.0, 2050.0, 5000)
+    ra, dec = w(x, y)
+    ra_g, dec_g = WCS.__call__(w, x, y)
+    assert np.max(np.abs(ra - ra_g) * np.cos(np.radians(dec_g))) < 1e-8 * PX_DEG
+    assert np.max(np.abs(dec - dec_g)) < 1e-8 * PX_DEG
+    xi, yi = w.invert(ra, dec)
+    xg, yg = WCS.invert(w, ra, dec)
+    assert np.max(np.abs(xi - xg)) < 1e-8 and np.max(np.abs(yi - yg)) < 1e-8
+    assert np.max(np.abs(xi - x)) < 1e-8 and np.max(np.abs(yi - y)) < 1e-8
