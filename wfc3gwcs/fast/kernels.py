@@ -995,6 +995,20 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     return u, v, ok
 
 
+@_inline
+def _inverse_limits(g, box, mode, s):
+    """What both inverse kernels read first: the grid (:func:`_grid`), the chip's edges
+    ``(x_lo, x_hi, y_lo, y_hi)`` (paper), the box (astropy pixels; unbounded without
+    USE_BOX), whether the inputs are on the sky, and whether the TAN series apply."""
+    gf, gi, ax, ay = _grid(g)
+    chip = (gf[ax[0]], gf[ax[0] + ax[1] - 1], gf[ay[0]], gf[ay[0] + ay[1] - 1])
+    lim = (box[0], box[1], box[2], box[3])
+    if (mode & USE_BOX) == 0:
+        lim = (-math.inf, math.inf, -math.inf, math.inf)
+    near = s[4] == math.pi  # the usual native pole: the series about the tangent point
+    return gf, gi, ax, ay, chip, lim, (mode & INVERSE_SKY) != 0, near
+
+
 def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
              out_y, fill, tol, max_iter, zone_slack, edge_slack, pending, start):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
@@ -1014,15 +1028,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     stop)``: the count of points given ``fill``, of indices in ``pending``, and where it
     stopped (``a_in.size`` when done). :func:`inverse_chunk` runs the two kernels.
     """
-    gf, gi, ax, ay = _grid(g)
-    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
-    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
-    use_box = (mode & USE_BOX) != 0
-    b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
-    if not use_box:
-        b0, b1, b2, b3 = -math.inf, math.inf, -math.inf, math.inf
-    sky = (mode & INVERSE_SKY) != 0
-    near = s[4] == math.pi  # the usual native pole: the series about the tangent point
+    gf, gi, ax, ay, chip, lim, sky, near = _inverse_limits(g, box, mode, s)
+    x_lo, x_hi, y_lo, y_hi = chip
+    b0, b1, b2, b3 = lim
     n = a_in.size
     zero4 = (0.0, 0.0, 0.0, 0.0)
     # the cell of the table pass (empty, like _cell_nodes) and where a start point may
@@ -1169,15 +1177,9 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
     A kernel of its own, called (from :func:`inverse_chunk`) only when a call has such
     points: compiled apart, it keeps :func:`_inverse` small (issue 13's first use).
     """
-    gf, _gi, ax, ay = _grid(g)
-    x_lo, x_hi = gf[ax[0]], gf[ax[0] + ax[1] - 1]
-    y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
-    use_box = (mode & USE_BOX) != 0
-    b0, b1, b2, b3 = box[0], box[1], box[2], box[3]
-    if not use_box:
-        b0, b1, b2, b3 = -math.inf, math.inf, -math.inf, math.inf
-    sky = (mode & INVERSE_SKY) != 0
-    near = s[4] == math.pi
+    _gf, _gi, _ax, _ay, chip, lim, sky, near = _inverse_limits(g, box, mode, s)
+    x_lo, x_hi, y_lo, y_hi = chip
+    b0, b1, b2, b3 = lim
     bad = 0
     for i in range(idx.size):
         k = idx[i]
@@ -1326,18 +1328,17 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
     if kernel._can_compile:
         _ready(kernel)
     n = inputs[0].size
-    if kernel is inverse:
-        def call(lo, hi):
-            return inverse_chunk(head, tuple(a[lo:hi] for a in inputs),
-                                 tuple(a[lo:hi] for a in outputs), tail)
-    else:
-        def call(lo, hi):
-            return kernel(*head, *(a[lo:hi] for a in inputs), *(a[lo:hi] for a in outputs),
-                          *tail)
-    if n < THREAD_MIN:  # the calling thread
+
+    def one(ins, outs):
         if kernel is inverse:
-            return inverse_chunk(head, inputs, outputs, tail)
-        return int(kernel(*head, *inputs, *outputs, *tail))
+            return inverse_chunk(head, ins, outs, tail)
+        return int(kernel(*head, *ins, *outs, *tail))
+
+    if n < THREAD_MIN:  # the calling thread, on the arrays as given
+        return one(inputs, outputs)
+
+    def call(lo, hi):
+        return one(tuple(a[lo:hi] for a in inputs), tuple(a[lo:hi] for a in outputs))
 
     parts = min(_WORKERS, n // (THREAD_MIN // 2))
     if parts < 2:
