@@ -52,6 +52,82 @@ def test_correct_refuses_text_and_booleans():
         wfc3gwcs.correct(np.array([True]), np.array([1.0]), filter="F606W", chip=1)
 
 
+# --- the fast WCS and the fused models: masked in -> masked out ---------------------------
+
+MASKED_KINDS = ["numpy", "astropy Masked"]
+
+
+def _masked(kind, data, mask):
+    from astropy.utils.masked import Masked
+
+    return np.ma.array(data, mask=mask) if kind == "numpy" else Masked(data, mask=mask)
+
+
+def _assert_masked_like(out, expected, mask):
+    for o, e in zip(out, expected, strict=True):
+        assert np.ma.isMaskedArray(o), type(o)
+        assert o.mask.tolist() == mask.tolist()
+        np.testing.assert_array_equal(o.compressed(), e[~mask])
+        assert np.isnan(np.ma.getdata(o)[mask]).all()  # under the mask NaN, never a number
+
+
+@pytest.mark.parametrize("kind", MASKED_KINDS)
+def test_fast_wcs_keeps_the_mask_both_ways_and_never_evaluates_masked_points(kind):
+    from wfc3gwcs.examples import example_wcs
+
+    w = example_wcs()
+    x, y = np.array([100.0, 2000.0, 3000.0, 50.0]), np.array([100.0, 1000.0, 1500.0, 9.0])
+    mask = np.array([False, True, False, True])
+    ra, dec = w(x, y)
+    # under the mask: a good position (must still be masked) and one off the chip
+    data = np.array([100.0, 2000.0, 3000.0, 1e9])
+    _assert_masked_like(w(_masked(kind, data, mask), y), (ra, dec), mask)
+    _assert_masked_like(w(x, _masked(kind, y, mask)), (ra, dec), mask)
+    back = w.invert(ra, dec)
+    _assert_masked_like(w.invert(_masked(kind, ra, mask), dec), back, mask)
+    _assert_masked_like(w.world_to_pixel_values(ra, _masked(kind, dec, mask)), back, mask)
+    _assert_masked_like(w(np.ma.array(data, mask=mask), y, with_bounding_box=False),
+                        w(x, y, with_bounding_box=False), mask)
+
+
+@pytest.mark.parametrize("kind", MASKED_KINDS)
+@pytest.mark.parametrize("bounds_error", [True, False])
+def test_distortion_model_keeps_the_mask_both_ways(kind, bounds_error):
+    model = wfc3gwcs.distortion_model("F606W", 2, bounds_error=bounds_error)
+    x, y = np.array([100.0, 1e9, 300.0]), np.array([50.0, 60.0, 70.0])
+    mask = np.array([False, True, False])
+    X, Y = model(x[~mask], y[~mask])  # 1e9 is off the chip: it must not be evaluated
+    expected = (np.array([X[0], np.nan, X[1]]), np.array([Y[0], np.nan, Y[1]]))
+    out = model(_masked(kind, x, mask), y)
+    _assert_masked_like(out, expected, mask)
+    data = expected[0].copy()
+    data[1] = 1e9  # under the mask: no preimage on the chip, must not be evaluated
+    back = model.inverse(_masked(kind, data, mask), expected[1])
+    for b, e in zip(back, (x, y), strict=True):
+        assert np.ma.isMaskedArray(b) and b.mask.tolist() == mask.tolist()
+        np.testing.assert_allclose(b.compressed(), e[~mask], atol=1e-6)
+        assert np.isnan(np.ma.getdata(b)[1])
+
+
+def test_a_wcs_read_back_from_asdf_gives_nan_where_the_fast_wcs_does(tmp_path):
+    """The detector step's inverse, reloaded as a plain model chain (no fused kernel), is
+    as lenient as the fast path: a non-finite sky position is NaN, not an error."""
+    import asdf
+
+    from wfc3gwcs.examples import example_wcs
+
+    w = example_wcs()
+    ra, dec = w(np.array([100.0, 200.0]), np.array([5.0, 6.0]))
+    ra[1] = np.nan
+    asdf.AsdfFile({"wcs": w}).write_to(tmp_path / "w.asdf")
+    with asdf.open(tmp_path / "w.asdf", lazy_load=False, memmap=False) as af:
+        back = af["wcs"]
+    expected = w.invert(ra, dec)
+    assert np.isnan(expected[0][1]) and np.isnan(expected[1][1])
+    got = back.invert(ra, dec)
+    np.testing.assert_allclose(got, expected, atol=1e-7)  # NaN where NaN
+
+
 # --- wfc3gwcs correct on tables ----------------------------------------------------------
 
 

@@ -5,7 +5,6 @@ masked values, text, None, wrong shapes and empty arrays; it must give a documen
 (``ValueError`` and its subclasses ``HeaderError``, ``PointingFitError``,
 ``FileFormatError``; exit code 2 on the command line) or NaN/masked output where that is
 documented, never another exception and never a finite number for a bad input.
-(Masked arrays given straight to a ``distortion_model`` are issue 10's, not tested here.)
 """
 
 from __future__ import annotations
@@ -96,7 +95,7 @@ def test_correct_never_turns_a_bad_value_into_a_number(case, filter, chip):
 
 
 @SETTINGS
-@given(positions_with_one_bad(["number", "text", "none", "shape", "empty"]),
+@given(positions_with_one_bad(["number", "masked", "text", "none", "shape", "empty"]),
        st.sampled_from(["F606W", "F225W", "F850LP"]), st.sampled_from([1, 2]), st.booleans())
 def test_distortion_model_never_turns_a_bad_value_into_a_number(case, filter, chip,
                                                                 bounds_error):
@@ -111,6 +110,33 @@ def test_distortion_model_never_turns_a_bad_value_into_a_number(case, filter, ch
         kind = "number"
     _check_pair(kind, x, y, i, model, nan_ok=not bounds_error)
 
+
+@SETTINGS
+@given(positions_with_one_bad(["number", "masked", "shape", "empty"]), st.booleans(),
+       st.booleans())
+def test_fast_wcs_never_turns_a_bad_value_into_a_number(case, bbox, invert):
+    from wfc3gwcs.examples import example_wcs
+
+    kind, x, y, i = case
+    w = _FAST_WCS.setdefault("wcs", example_wcs())
+    if invert:  # the same bad value among sky positions of good pixels
+        data = np.ma.getdata(x).copy()
+        good = np.isfinite(data) & (np.abs(data) < 4096)
+        data[~good] = 0.0
+        ra, dec = w(data, np.resize(y, data.shape))
+        ra[~good] = np.ma.getdata(x)[~good]
+        x = np.ma.array(ra, mask=np.ma.getmaskarray(x)) if kind == "masked" else ra
+        y = dec if kind != "shape" else np.append(dec, 0.0)
+
+        def call(a, b):
+            return w.invert(a, b, with_bounding_box=bbox)
+    else:
+        def call(a, b):
+            return w(a, b, with_bounding_box=bbox)
+    _check_pair(kind, x, y, i, call, nan_ok=True)
+
+
+_FAST_WCS: dict = {}
 
 BAD_FILTERS = st.one_of(TEXT, st.none(), st.integers(), st.floats(allow_nan=True),
                         st.sampled_from(["F999W", "F606", "606W", "UVIS"]))

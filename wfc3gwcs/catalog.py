@@ -28,6 +28,7 @@ import numpy as np
 from .conventions import to_paper_offset
 from .distortion import distortion_model
 from .fast.fused import is_dask, lazy_pair
+from .models.lithographic import split_mask
 from .solution import normalize_chip, normalize_filter
 from .solutions import solution_for
 
@@ -35,17 +36,14 @@ __all__ = ["correct", "correct_catalog", "correct_frame"]
 
 
 def _is_masked(a) -> bool:
-    return np.ma.isMaskedArray(a) or (hasattr(a, "unmasked") and hasattr(a, "mask"))
+    return split_mask(a)[1] is not None
 
 
 def _unmasked(a) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(values, mask)`` of a numpy masked array, astropy ``Masked`` or plain array."""
-    if np.ma.isMaskedArray(a):
-        return np.ma.getdata(a), np.ma.getmaskarray(a)
-    if hasattr(a, "unmasked") and hasattr(a, "mask"):  # astropy.utils.masked.Masked
-        return np.asarray(a.unmasked), np.asarray(a.mask, dtype=bool)
-    arr = np.asarray(a)
-    return arr, np.zeros(arr.shape, dtype=bool)
+    data, mask = split_mask(a)
+    data = np.asarray(data)
+    return data, np.zeros(data.shape, dtype=bool) if mask is None else mask
 
 
 def _as_float(values, what: str) -> np.ndarray:

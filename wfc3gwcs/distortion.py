@@ -71,13 +71,17 @@ def table_correction_model(solution: Solution, *, bounds_error: bool = True) -> 
     return model
 
 
-def polynomial_correction_model(solution: Solution) -> CompoundModel:
+def polynomial_correction_model(solution: Solution, *,
+                                bounds_error: bool = True) -> CompoundModel:
     """Return ``Identity(2) + polynomial`` (table-corrected -> corrected positions, paper
-    convention) with its exact inverse, which reads the same polynomial models."""
+    convention) with its exact inverse, which reads the same polynomial models.
+    ``bounds_error`` is the inverse's: points with no solution (non-finite) raise, or are
+    NaN."""
     poly = normalised_polynomial(solution.a, solution.b)
     model = Identity(2, name="table_corrected") + poly
     model.name = "polynomial_correction"
-    model.inverse = PolynomialInverse(poly, name="polynomial_inverse")
+    model.inverse = PolynomialInverse(poly, bounds_error=bounds_error,
+                                      name="polynomial_inverse")
     return model
 
 
@@ -85,7 +89,7 @@ def correction_model(solution: Solution, *, bounds_error: bool = True) -> Compou
     """Return ``table_correction | polynomial_correction``: raw -> corrected positions of
     one chip, paper convention (centre of pixel (1, 1) at (0.5, 0.5)); inverse derived."""
     model = (table_correction_model(solution, bounds_error=bounds_error)
-             | polynomial_correction_model(solution))
+             | polynomial_correction_model(solution, bounds_error=bounds_error))
     model.name = "correction"
     return model
 

@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 from astropy.modeling import CompoundModel
 
-from ..models.lithographic import masked_points
 from . import kernels
 from .kernels import NO_BOX, NO_S, NO_T
 from .layout import forward_layout, inverse_layout, rebuild
@@ -29,7 +28,9 @@ from .pieces import (
     EDGE_SLACK,
     ZONE_SLACK,
     flat_pair,
+    flat_points,
     inverse_affines,
+    shaped_pair,
     table_arrays,
 )
 
@@ -266,42 +267,30 @@ class FusedChain(CompoundModel):
         if len(args) != 2 or (kwargs and not _CALL_KWARGS.issuperset(kwargs)):
             return super().__call__(*args, **kwargs)
         a, b = args
-        scalars = type(a) is float and type(b) is float  # the one-point fast lane
-        masked = None
-        if not scalars:
+        if type(a) is float and type(b) is float:  # the one-point fast lane
+            a, b, shape, masked = np.array((a,)), np.array((b,)), (), None
+        else:
             if is_dask(a) or is_dask(b):
                 return lazy_pair(lambda a, b: self(a, b, **kwargs), *args)
             if not _plain(args):
                 return super().__call__(*args, **kwargs)
-            masked = masked_points(*args)
+            # masked in -> masked out, never evaluated (masked points NaN)
+            a, b, shape, masked = flat_points(a, b)
         with_bbox = kwargs.get("with_bounding_box", False)
         fill = float(kwargs.get("fill_value", np.nan))
-        if scalars:
-            a, b, shape = np.array((a,)), np.array((b,)), ()
-        else:
-            a, b, shape = flat_pair(np.ma.getdata(a), np.ma.getdata(b))
-        if masked is not None:
-            a, b = a.copy(), b.copy()
-            a[masked.ravel()] = np.nan  # masked in -> masked out, never evaluated
-            b[masked.ravel()] = np.nan
         strict = not with_bbox and self._bounds_error()
         kernel_fill = np.nan if strict else fill
         if self.kind == "distortion":
             out_x, out_y, bad = self._run_forward(a, b, kernel_fill)
         else:
             out_x, out_y, bad = self._run_inverse(a, b, kernel_fill)
-        if masked is not None:
-            flat = masked.ravel()
-            bad_real = np.isnan(out_x) & ~flat
-            if strict and bad_real.any():
-                raise ValueError(self._bad_message(a, b, bad_real))
-            return (np.ma.array(out_x.reshape(shape), mask=masked),
-                    np.ma.array(out_y.reshape(shape), mask=masked))
         if bad and strict:
-            raise ValueError(self._bad_message(a, b, np.isnan(out_x) | np.isnan(out_y)))
-        if shape == ():
-            return float(out_x[0]), float(out_y[0])
-        return out_x.reshape(shape), out_y.reshape(shape)
+            bad_real = np.isnan(out_x) | np.isnan(out_y)
+            if masked is not None:
+                bad_real &= ~masked
+            if bad_real.any():
+                raise ValueError(self._bad_message(a, b, bad_real))
+        return shaped_pair(out_x, out_y, shape, masked)
 
     def _bad_message(self, a, b, bad) -> str:
         i = int(np.argmax(bad))

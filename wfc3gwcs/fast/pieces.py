@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..conventions import POLY_CENTRE, POLY_NORM
+from ..models.lithographic import masked_points, split_mask
 from . import kernels
 from .kernels import NO_BOX, NO_S, NO_T
 
@@ -21,12 +22,14 @@ __all__ = [
     "ZONE_SLACK",
     "chain_jacobian",
     "flat_pair",
+    "flat_points",
     "forward_params",
     "inverse_affines",
     "invert_polynomial",
     "invert_table",
     "polynomial_params",
     "readonly",
+    "shaped_pair",
     "table_arrays",
     "table_values",
 ]
@@ -135,6 +138,38 @@ def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
     if not b.flags.writeable:
         b = b.copy()
     return a, b, shape
+
+
+def flat_points(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...], np.ndarray | None]:
+    """:func:`flat_pair` of two inputs that may be masked (numpy masked arrays or astropy
+    ``Masked``).
+
+    Returns ``(a, b, shape, mask)``: ``mask`` is the flat broadcast mask (None when neither
+    input is masked) and the masked points are NaN in copies of the data, so that a kernel
+    never evaluates them; :func:`shaped_pair` puts the mask back on the outputs.
+    """
+    mask = masked_points(a, b)
+    a, b, shape = flat_pair(split_mask(a)[0], split_mask(b)[0])
+    if mask is not None:
+        mask = mask.reshape(-1)
+        a, b = np.where(mask, np.nan, a), np.where(mask, np.nan, b)
+    return a, b, shape, mask
+
+
+def shaped_pair(x: np.ndarray, y: np.ndarray, shape: tuple[int, ...],
+                mask: np.ndarray | None = None):
+    """Flat outputs ``x, y`` back in the inputs' ``shape`` (two floats for ``()``), masked
+    (and NaN, also their ``fill_value``) where ``mask`` from :func:`flat_points` is set:
+    masked in, masked out."""
+    if mask is not None:
+        x[mask] = np.nan
+        y[mask] = np.nan
+        m = mask.reshape(shape)
+        return (np.ma.array(x.reshape(shape), mask=m, fill_value=np.nan),
+                np.ma.array(y.reshape(shape), mask=m.copy(), fill_value=np.nan))
+    if shape == ():
+        return float(x[0]), float(y[0])
+    return x.reshape(shape), y.reshape(shape)
 
 
 def _flat(a, b):

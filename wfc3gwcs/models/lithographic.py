@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from astropy.modeling import Model
@@ -54,9 +54,20 @@ LineZone = Literal["upper", "lower"]
 LINE_ZONES: tuple[str, ...] = ("upper", "lower")
 
 
+def split_mask(a) -> tuple[Any, np.ndarray | None]:
+    """``(data, mask)`` of a numpy masked array or an astropy ``Masked`` array (the data
+    under the mask as they are), ``(a, None)`` for anything else."""
+    if np.ma.isMaskedArray(a):
+        return np.ma.getdata(a), np.ma.getmaskarray(a)
+    if hasattr(a, "unmasked") and hasattr(a, "mask"):  # astropy.utils.masked.Masked
+        return np.asarray(a.unmasked), np.asarray(a.mask, dtype=bool)
+    return a, None
+
+
 def masked_points(*arrays) -> np.ndarray | None:
-    """The broadcast mask of the numpy masked arrays among ``arrays``, or None if none is."""
-    masks = [np.ma.getmaskarray(a) for a in arrays if np.ma.isMaskedArray(a)]
+    """The broadcast mask of the masked arrays (numpy or astropy ``Masked``) among
+    ``arrays``, or None if none is."""
+    masks = [m for m in (split_mask(a)[1] for a in arrays) if m is not None]
     if not masks:
         return None
     shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
@@ -72,7 +83,7 @@ def unmask(a, b, inside: tuple[float, float]):
     of the model's domain), so that they are neither refused nor evaluated for real; put
     the mask back on the outputs with :func:`remask`."""
     mask = masked_points(a, b)
-    a, b = np.ma.getdata(a), np.ma.getdata(b)
+    a, b = split_mask(a)[0], split_mask(b)[0]
     if mask is not None:
         a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
         a, b = np.where(mask, inside[0], a), np.where(mask, inside[1], b)
@@ -85,7 +96,8 @@ def remask(mask, x, y):
     if mask is None:
         return x, y
     x, y = np.where(mask, np.nan, x), np.where(mask, np.nan, y)
-    return np.ma.array(x, mask=mask), np.ma.array(y, mask=mask.copy())
+    return (np.ma.array(x, mask=mask, fill_value=np.nan),
+            np.ma.array(y, mask=mask.copy(), fill_value=np.nan))
 
 
 def _zone_nodes(edges: np.ndarray, cells: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from ..fast.fused import (
 )
 from ..fast.kernels import NO_BOX
 from ..fast.layout import stages
-from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_pair
+from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_points, shaped_pair
 from .frames import FRAME_NAMES
 
 __all__ = ["FastWCS"]
@@ -216,7 +216,9 @@ class FastWCS(WCS):
     ``with_bounding_box=False``, as in gwcs's own evaluation of the same steps,
     ``fill_value`` is not used: points off the chip, and in ``invert`` sky positions whose
     pixel is off the image (the image mask ending the ``detector -> meta`` inverse), are
-    NaN in both outputs.
+    NaN in both outputs. Masked inputs (numpy masked arrays, astropy ``Masked``) give
+    numpy masked arrays masked where either input is; masked points are not evaluated
+    (NaN under the mask).
     """
 
     def _fast_plan(self) -> _Plan | None:
@@ -273,7 +275,7 @@ class FastWCS(WCS):
                                                    fill_value=fill_value), *args)
             return super().__call__(*args, with_bounding_box=with_bounding_box,
                                     fill_value=fill_value, **kwargs)
-        x, y, shape = _points(args)
+        x, y, shape, mask = _points(args)
         p, t, s = plan.forward()
         g, tx, ty, use_table = plan.dist.table_arrays()[:4]
         box, use_box = self._box(with_bounding_box)
@@ -283,7 +285,7 @@ class FastWCS(WCS):
         out_a, out_d = np.empty_like(x), np.empty_like(y)
         kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
                     (out_a, out_d), (fill,))
-        return _shaped(out_a, out_d, shape)
+        return shaped_pair(out_a, out_d, shape, mask)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
@@ -293,7 +295,7 @@ class FastWCS(WCS):
                     a, b, with_bounding_box=with_bounding_box, fill_value=fill_value), *args)
             return super().invert(*args, with_bounding_box=with_bounding_box,
                                   fill_value=fill_value, **kwargs)
-        a, d, shape = _points(args)
+        a, d, shape, mask = _points(args)
         q, p, tol, max_iter, tinv, s = plan.inverse()
         g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
         box, use_box = self._box(with_bounding_box)
@@ -307,7 +309,7 @@ class FastWCS(WCS):
         kernels.run(kernels.inverse,
                     (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
                     (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
-        return _shaped(out_x, out_y, shape)
+        return shaped_pair(out_x, out_y, shape, mask)
 
     def pixel_to_world(self, *pixel_arrays):
         """As :meth:`gwcs.WCS.pixel_to_world` (the same ``SkyCoord``); for plain numbers
@@ -406,20 +408,16 @@ def _lonlat_in(coord, ref):
     return lon, lat
 
 
-def _points(args) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
-    """Two plain inputs as 1-D float64 arrays and their shape (``()`` for scalars)."""
+def _points(args) -> tuple[np.ndarray, np.ndarray, tuple[int, ...], np.ndarray | None]:
+    """Two plain inputs as 1-D float64 arrays, their shape (``()`` for scalars) and the
+    flat mask of masked inputs (None if neither is; masked points NaN, never evaluated)."""
     a, b = args
     if type(a) is float and type(b) is float:
-        return np.array((a,)), np.array((b,)), ()
-    return flat_pair(a, b)
+        return np.array((a,)), np.array((b,)), (), None
+    return flat_points(a, b)
 
 
 def _intersection(box: np.ndarray, other: np.ndarray) -> np.ndarray:
     return np.array([max(box[0], other[0]), min(box[1], other[1]),
                      max(box[2], other[2]), min(box[3], other[3])])
 
-
-def _shaped(a, b, shape):
-    if shape == ():
-        return float(a[0]), float(b[0])
-    return a.reshape(shape), b.reshape(shape)
