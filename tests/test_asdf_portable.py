@@ -310,6 +310,7 @@ def test_load_restores_the_exact_model(plain_results, filter_chip):
     assert isinstance(inverse, FusedChain) and inverse.kind == "distortion_inverse"
     assert isinstance(inverse.layout.table_inverse, TableInverse)
     assert isinstance(inverse.layout.polynomial_inverse, PolynomialInverse)
+    assert inverse.layout.polynomial_inverse.bounds_error  # strict, as the table
     for a, b in zip(inverse(X, Y), model.inverse(X, Y), strict=True):
         np.testing.assert_array_equal(a, b)  # the exact inverse, not the approximation
     with pytest.raises(ValueError, match="outside the chip"):
@@ -333,6 +334,7 @@ def test_load_restores_the_fast_wcs(plain_results):
         inv_models = [m for m in step.inverse.traverse_postorder()
                       if isinstance(m, (TableInverse, PolynomialInverse))]
         assert len(inv_models) == 2
+        assert [m.bounds_error for m in inv_models] == [False, False]  # as build_wcs made
         tables = [m for m in step.traverse_postorder() if isinstance(m, LithographicTable)]
         assert len(tables) == 1 and tables[0].bounds_error is False  # as build_wcs made it
 

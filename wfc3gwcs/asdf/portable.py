@@ -717,7 +717,9 @@ class _Restorer:
             self.pending[id(model._user_inverse)] = step.inverse
         return step
 
-    def polynomial_step(self, model) -> Model:
+    def polynomial_step(self, model, bounds_error: bool) -> Model:
+        """The exact step of a portable ``Identity(2) + polynomial``; its inverse has the
+        chain's ``bounds_error`` (the table's)."""
         from ..models.polynomial import polynomial_parts
 
         if (isinstance(model, CompoundModel) and model.op == "+"
@@ -726,7 +728,8 @@ class _Restorer:
                 and not isinstance(model._user_inverse, PolynomialInverse)):
             step = Identity(2, name="table_corrected") + model.right
             step.name = "polynomial_correction"
-            step.inverse = PolynomialInverse(model.right, name="polynomial_inverse")
+            step.inverse = PolynomialInverse(model.right, bounds_error=bounds_error,
+                                             name="polynomial_inverse")
             if model._user_inverse is not None:
                 self.pending[id(model._user_inverse)] = step.inverse
             return step
@@ -740,7 +743,8 @@ class _Restorer:
         table = self.table_step(parts[1])
         if table is None:
             return None
-        candidate = _compose([parts[0], table, self.polynomial_step(parts[2]), *parts[3:]])
+        polynomial = self.polynomial_step(parts[2], table.right.bounds_error)
+        candidate = _compose([parts[0], table, polynomial, *parts[3:]])
         if forward_layout(candidate) is None:
             return None
         # the portable step inverses (wherever else they appear) become the exact ones
