@@ -10,8 +10,9 @@ from gwcs import WCS
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_model, example_wcs, full_chip_grid
-from wfc3gwcs.fast import FusedChain, fuse, unfuse
+from wfc3gwcs.fast import FusedChain, fuse, kernels, unfuse
 from wfc3gwcs.fast.kernels import NEWTON_CURVATURE, THREAD_MIN
+from wfc3gwcs.fast.pieces import polynomial_seed
 from wfc3gwcs.solution import bundled_solution
 from wfc3gwcs.wcs.fastwcs import FastWCS
 
@@ -94,6 +95,53 @@ def test_newton_curvature_bound_holds_for_every_solution():
             jac_min = 1 - 0.1  # the correction's Jacobian is I + (< 0.08)
             worst = max(worst, hess / (2 * jac_min))
     assert worst < NEWTON_CURVATURE / 5
+
+
+def _seed_oracle(seed, p, xc, yc):
+    """The seed polynomials of ``pieces.polynomial_seed`` in numpy (test oracle)."""
+    S, T = (xc + p[2]) * p[4], (yc + p[3]) * p[5]
+    d = kernels.SEED_DEGREE
+    terms = [S**i * T**j for i in range(d + 1) for j in range(d + 1 - i)]
+    n = kernels.N_SEED
+    return (xc + sum(c * t for c, t in zip(seed[:n], terms, strict=True)),
+            yc + sum(c * t for c, t in zip(seed[n:], terms, strict=True)))
+
+
+def test_polynomial_seed_is_close_enough_for_one_newton_step_for_every_solution():
+    # over the chip (and a margin), the seed of the inverse kernel's polynomial inverse is
+    # so close that its one Newton step leaves < 1e-11 px (NEWTON_CURVATURE * err**2)
+    vv, uu = np.mgrid[-20:2071:32, -40:4137:32].astype(float)
+    worst = 0.0
+    for name in wfc3gwcs.FILTERS:
+        for chip in (1, 2):
+            model = wfc3gwcs.distortion_model(name, chip)
+            p = model.forward_params()
+            corr = wfc3gwcs.distortion.polynomial_correction_model(
+                bundled_solution(name, chip))
+            xc, yc = corr(uu, vv)
+            su, sv = _seed_oracle(polynomial_seed(p), p, xc, yc)
+            worst = max(worst, np.abs(su - uu).max(), np.abs(sv - vv).max())
+    assert worst < 1e-4
+    assert NEWTON_CURVATURE * worst**2 < 1e-11
+
+
+def test_polynomial_seed_follows_the_polynomial_and_survives_bad_numbers():
+    model = wfc3gwcs.distortion_model("F606W", 1)
+    p = np.array(model.forward_params())
+    before = polynomial_seed(p)
+    p[8] += 0.5  # c2_0 of the x polynomial
+    after = polynomial_seed(p)
+    assert not np.array_equal(before, after)
+    xc, yc = np.array([100.0, 3000.0]), np.array([200.0, 1900.0])
+    su, sv = _seed_oracle(after, p, xc, yc)
+    s, t = (su + p[2]) * p[4], (sv + p[3]) * p[5]  # the edited polynomial at the seed
+    px = p[6] + s * (p[7] + s * (p[8] + s * p[9])) + t * (p[10] + t * (p[11] + t * p[12])) \
+        + s * t * (p[13] + t * p[14] + s * p[15])
+    assert np.abs(su + px - xc).max() < 1e-3  # the seed of the edited inverse
+    p[8] = np.nan
+    bad = polynomial_seed(p)
+    assert np.array_equal(bad, np.zeros(2 * kernels.N_SEED))  # a start, not an error
+    assert not bad.flags.writeable
 
 
 def test_build_wcs_is_fast_and_equals_plain_gwcs():

@@ -23,10 +23,14 @@ def _forward_both(s, xi, eta, near_a, near_d, far, gen_a, gen_d):
 
 
 @njit
-def _inverse_both(s, a, d, near_x, near_y, far, gen_x, gen_y):
+def _inverse_both(s, tinv, a, d, near_x, near_y, far, gen_x, gen_y):
     for i in range(a.size):
-        near_x[i], near_y[i], far[i] = kernels._sky_to_tan_near(s, a[i], d[i])
+        near_x[i], near_y[i], far[i] = kernels._sky_to_meta_near(s, tinv, a[i], d[i])
         gen_x[i], gen_y[i] = kernels._sky_to_tan(s, a[i], d[i])
+
+
+#: meta -> tangent as the identity: the near deprojection then gives (xi, eta) themselves
+IDENTITY_T = np.array([0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 
 
 TANGENT_POINTS = [(10.0, 20.0), (359.9999, -45.0), (0.0001, 5.0), (180.0, 89.9),
@@ -60,7 +64,8 @@ def test_sky_series_near_the_tangent_point_equal_the_general_formulas(ra0, dec0,
     # and back: the series from (ra, dec) against the general deprojection
     back = [np.empty(2 * n) for _ in range(4)]
     far_b = np.empty(2 * n, dtype=np.bool_)
-    _inverse_both(s, gen_a, gen_d, back[0], back[1], far_b, back[2], back[3])
+    _inverse_both(s, kernels.tan_inverse_params(IDENTITY_T, s), gen_a, gen_d, back[0],
+                  back[1], far_b, back[2], back[3])
     assert far_b[:n].any() == (abs(dec0) > 80.0)
     use = ~far_b
     dx = np.hypot(back[0] - back[2], back[1] - back[3])[use] * (1.0 / 3600.0) / PX_DEG

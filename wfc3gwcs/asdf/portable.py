@@ -45,12 +45,10 @@ from typing import Any
 
 import numpy as np
 from astropy.modeling import CompoundModel, Model
-from astropy.modeling.fitting import LinearLSQFitter
 from astropy.modeling.models import (
     AffineTransformation2D,
     Identity,
     Mapping,
-    Polynomial2D,
     Scale,
     Shift,
     Tabular2D,
@@ -61,6 +59,7 @@ from ..fast.layout import forward_layout, inverse_layout, rebuild, stages
 from ..fast.pieces import EDGE_SLACK
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import X_LINES, LithographicGrid, LithographicTable
+from ..models.polynomial import fit_inverse_start
 
 __all__ = [
     "FORMAT",
@@ -318,15 +317,10 @@ def _start_polynomial(polynomial: Model, domain, reach: float) -> CompoundModel:
     ``domain`` widened by ``reach`` + 2 px."""
     (x0, x1), (y0, y1) = domain
     pad = reach + 2.0
-    u, v = np.meshgrid(np.linspace(x0 - pad, x1 + pad, 97), np.linspace(y0 - pad, y1 + pad, 49))
-    du, dv = polynomial(u, v)
-    xc, yc = u + du, v + dv
-    norm = _normalise()
-    s, t = norm(xc, yc)
-    fitter = LinearLSQFitter()
-    fits = [fitter(Polynomial2D(START_DEGREE), s, t, target) for target in (u - xc, v - yc)]
+    fits = fit_inverse_start(polynomial, ((x0 - pad, x1 + pad), (y0 - pad, y1 + pad)),
+                             degree=START_DEGREE)
     fits[0].name, fits[1].name = "start_x", "start_y"
-    model = Identity(2) + (norm | Mapping((0, 1, 0, 1)) | (fits[0] & fits[1]))
+    model = Identity(2) + (_normalise() | Mapping((0, 1, 0, 1)) | (fits[0] & fits[1]))
     model.name = "fitted_inverse_polynomial"
     return model
 

@@ -29,7 +29,7 @@ from .pieces import (
     ZONE_SLACK,
     flat_pair,
     flat_points,
-    inverse_affines,
+    inverse_vector,
     shaped_pair,
     table_arrays,
 )
@@ -191,7 +191,7 @@ class FusedChain(CompoundModel):
             p = forward.forward_params()
             cached = forward._inverse_cache
             if cached is None or cached[0] is not p:
-                cached = (p, inverse_affines(p))
+                cached = (p, inverse_vector(p))
                 forward._inverse_cache = cached
             return cached[1], p
         if self._values is None:
@@ -205,9 +205,10 @@ class FusedChain(CompoundModel):
         cached = self._q_cache
         if cached is None or cached[0] is not own or cached[1] is not poly:
             has_chip = self.layout.chip_affine is not None
-            q = np.concatenate([own[:6], own[6:12] if has_chip else _IDENTITY])
             shifts = own[12:14] if has_chip else own[6:8]
             p = np.concatenate([-shifts, poly, _IDENTITY, _IDENTITY])
+            q = inverse_vector(p, np.concatenate([own[:6],
+                                                  own[6:12] if has_chip else _IDENTITY]))
             cached = (own, poly, q, p)
             self._q_cache = cached
         return cached[2], cached[3]

@@ -39,9 +39,11 @@ index  meaning
 32-37  second affine (to_meta): m00 m01 m10 m11 t0 t1
 ====== ==========================================================================
 
-``q`` (inverse): the inverse of the second affine, then of the first (12 values).
+``q`` (inverse): the inverse of the second affine, then of the first (12 values), then
+the seed of the polynomial inverse (:data:`N_SEED` values per axis, :func:`_seed_poly`).
 ``g``: the table grid (:func:`grid_arrays`). ``t``: meta -> tangent (``-X0, -Y0``, two
 plate scales in arcsec/px, conformal m00 m01 m10 m11 t0 t1). ``s``: :func:`sky_params`.
+``tinv``: :func:`tan_inverse_params`.
 """
 
 from __future__ import annotations
@@ -74,6 +76,7 @@ __all__ = [
     "jacobian",
     "run",
     "sky_params",
+    "tan_inverse_params",
 ]
 
 N_PARAMS = 38
@@ -84,12 +87,19 @@ FORWARD_SKY = 2      # forward: continue meta -> tangent -> sky (outputs ra, dec
 FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
 INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
-#: Fixed-point steps before the single Newton step of the branch-free polynomial inverse:
-#: each brings the seed ~30x closer; after 4 the Newton step is below 2e-4 px over every
-#: chip of the 20 bundled solutions (measured on a 16-px grid; 3 steps: 5e-3 px), which
-#: leaves < 4e-12 px (NEWTON_CURVATURE). Points where it is not small enough take the
-#: iterative path.
-FAST_SEED_STEPS = 4
+#: Degree of the seed of the branch-free polynomial inverse: a polynomial in the
+#: normalised corrected position fitted to the polynomial's inverse
+#: (``pieces.polynomial_seed``). Over every chip of the 20 bundled solutions it is within
+#: 5e-5 px of the inverse (degree 3: 2.4e-3 px), so the one Newton step after it leaves
+#: < 1e-12 px (NEWTON_CURVATURE); points where that step is not small enough take the
+#: iterative path. It replaced four fixed-point steps.
+SEED_DEGREE = 4
+
+#: Coefficients per axis of the seed.
+N_SEED = (SEED_DEGREE + 1) * (SEED_DEGREE + 2) // 2
+
+#: Offset of the seed's coefficients in ``q``.
+SEED_AT = 12
 
 #: Bound (1/px) on |Hessian| / (2 min |Jacobian|) of the polynomials over a chip: their
 #: second derivatives are below 1e-5 /px (e.g. 2 b_5 / 1025**2 = 6e-6 /px), so 1e-4 holds
@@ -566,6 +576,26 @@ def _poly_fixed_point(p, u, v, xc, yc):
 
 
 @_inline
+def _seed_poly(c, o, S, T):
+    """``sum c[o + k] S**i T**j`` over ``i + j <= 4`` (SEED_DEGREE), ``k`` running over
+    ``i``, then ``j`` (the layout of ``pieces.polynomial_seed``)."""
+    a0 = c[o] + T * (c[o + 1] + T * (c[o + 2] + T * (c[o + 3] + T * c[o + 4])))
+    a1 = c[o + 5] + T * (c[o + 6] + T * (c[o + 7] + T * c[o + 8]))
+    a2 = c[o + 9] + T * (c[o + 10] + T * c[o + 11])
+    a3 = c[o + 12] + T * c[o + 13]
+    return a0 + S * (a1 + S * (a2 + S * (a3 + S * c[o + 14])))
+
+
+@_inline
+def _poly_seed(q, p, xc, yc):
+    """Start of the polynomial inverse at corrected ``(xc, yc)``: ``(xc, yc)`` plus the
+    seed polynomials of ``q`` at the normalised position."""
+    S = (xc + p[2]) * p[4]
+    T = (yc + p[3]) * p[5]
+    return xc + _seed_poly(q, SEED_AT, S, T), yc + _seed_poly(q, SEED_AT + N_SEED, S, T)
+
+
+@_inline
 def _poly_newton(p, u, v, xc, yc):
     """One Newton step of ``(u, v) + P(u, v) = (xc, yc)``: the new point and the squared
     step (the point is exact to ``tol`` when ``NEWTON_CURVATURE * step**2 < tol``)."""
@@ -574,6 +604,14 @@ def _poly_newton(p, u, v, xc, yc):
     sx = (j22 * fx - j12 * fy) * inv
     sy = (j11 * fy - j21 * fx) * inv
     return u - sx, v - sy, sx * sx + sy * sy
+
+
+@_inline
+def _affine_inverses(q, X, Y):
+    """Meta -> corrected position: the inverses of the two affine maps (``q[:12]``)."""
+    x1 = q[0] * X + q[1] * Y + q[4]
+    y1 = q[2] * X + q[3] * Y + q[5]
+    return q[6] * x1 + q[7] * y1 + q[10], q[8] * x1 + q[9] * y1 + q[11]
 
 
 @_inline
@@ -614,6 +652,23 @@ def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
     lat_r = math.radians(lat)
     return np.array([scale_x, scale_y, math.radians(lon), lat_r, math.radians(lon_pole),
                      math.sin(lat_r), math.cos(lat_r)])
+
+
+def tan_inverse_params(t: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``tinv`` of the inverse kernels for the meta -> tangent vector ``t`` and the sky
+    vector ``s``: tangent plane (arcsec) -> meta (paper), the inverse conformal map (0-5)
+    and ``t[:4]`` (6-9); then (10-15) the same map from the numerators of the TAN
+    deprojection near the tangent point, scales folded in (:func:`_sky_to_meta_near`:
+    one division a point instead of five)."""
+    m = np.asarray(t[4:8], dtype=float).reshape(2, 2)
+    minv = np.linalg.inv(m)
+    tr = -minv @ np.asarray(t[8:10], dtype=float)
+    # X = (minv[0] @ (xi, eta) + tr[0]) / t[2] - t[0], xi = R0 num_x / (w s[0]), ...
+    folded = [_R0 * minv[0, 0] / (s[0] * t[2]), _R0 * minv[0, 1] / (s[1] * t[2]),
+              tr[0] / t[2] - t[0],
+              _R0 * minv[1, 0] / (s[0] * t[3]), _R0 * minv[1, 1] / (s[1] * t[3]),
+              tr[1] / t[3] - t[1]]
+    return np.concatenate([minv.ravel(), tr, np.asarray(t[:4], dtype=float), folded])
 
 
 @_inline
@@ -743,14 +798,17 @@ def _tan_to_sky_near(s, xi, eta):
 
 
 @_inline
-def _sky_to_tan_near(s, alpha, delta):
-    """:func:`_sky_to_tan` for a native pole longitude of 180 deg, relative to the tangent
-    point: ``(xi, eta, far)``, exact where ``far`` is 0 (else call :func:`_sky_to_tan`).
-    Branch-free.
+def _sky_to_meta_near(s, tinv, alpha, delta):
+    """:func:`_sky_to_tan` then :func:`_tan_to_meta`, for a native pole longitude of 180
+    deg, relative to the tangent point: meta ``(X, Y, far)``, exact where ``far`` is 0
+    (else call those two). Branch-free. (With ``tinv`` of the identity ``t``, ``(X, Y)``
+    are the standard coordinates ``(xi, eta)`` in units of ``s``'s scales.)
 
     With ``a = alpha - a0`` (wrapped to +-pi), ``e = delta - d0``, ``va = 1 - cos a``:
-    ``cos delta sin a / w`` and ``(sin d0 cos d0 cos e va + sin e (1 - sin d0**2 va)) / w``,
-    ``w = cos e (1 - cos d0**2 va) + sin d0 cos d0 sin e va``.
+    ``xi = cos delta sin a / w``,
+    ``eta = (sin d0 cos d0 cos e va + sin e (1 - sin d0**2 va)) / w`` (radians),
+    ``w = cos e (1 - cos d0**2 va) + sin d0 cos d0 sin e va``; the map to the meta frame
+    is linear in the two numerators (``tinv[10:16]``), so only ``1 / w`` is divided.
     """
     a = alpha * _D2R - s[2]
     a += 2.0 * math.pi * ((a < -math.pi) * 1.0 - (a > math.pi) * 1.0)
@@ -758,11 +816,12 @@ def _sky_to_tan_near(s, alpha, delta):
     sd, cd = s[5], s[6]
     se, ce = _sin_near(e), 1.0 - _versin_near(e)
     sa, va = _sin_near(a), _versin_near(a)
-    num = sd * cd * ce * va + se * (1.0 - sd * sd * va)
-    w = ce * (1.0 - cd * cd * va) + sd * cd * se * va
-    f = _R0 / w
+    num_x = (cd * ce - sd * se) * sa
+    num_y = sd * cd * ce * va + se * (1.0 - sd * sd * va)
+    iw = 1.0 / (ce * (1.0 - cd * cd * va) + sd * cd * se * va)
     far = (abs(a) > NEAR) | (abs(e) > NEAR)
-    return (cd * ce - sd * se) * sa * f / s[0], num * f / s[1], far
+    return ((tinv[10] * num_x + tinv[11] * num_y) * iw + tinv[12],
+            (tinv[13] * num_x + tinv[14] * num_y) * iw + tinv[15], far)
 
 
 # -- the two kernels -------------------------------------------------------------------
@@ -1063,8 +1122,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
             if near:
                 nfar = 0
                 for k in range(m):  # branch-free
-                    xi, eta, f = _sky_to_tan_near(s, xc[k], yc[k])
-                    xc[k], yc[k] = _tan_to_meta(tinv, xi, eta)
+                    xc[k], yc[k], f = _sky_to_meta_near(s, tinv, xc[k], yc[k])
                     slow[k] = f
                     nfar += f
             # points beyond the series' reach: left to _inverse_points (NaN, so that the
@@ -1073,18 +1131,13 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 if not near or slow[k]:
                     xc[k] = yc[k] = math.nan
         # branch-free, step by step over the chunk (each step's points are independent,
-        # so they pipeline): the two affine maps, then the polynomial inverse --
-        # FAST_SEED_STEPS fixed-point steps and one Newton step; exact to ``tol`` where
-        # ``NEWTON_CURVATURE * step**2 < tol``, else the per-point path below
+        # so they pipeline): the two affine maps, then the polynomial inverse -- the seed
+        # and one Newton step; exact to ``tol`` where ``NEWTON_CURVATURE * step**2 <
+        # tol``, else the per-point path below
         for k in range(m):
-            A, B = xc[k], yc[k]
-            x1 = q[0] * A + q[1] * B + q[4]
-            y1 = q[2] * A + q[3] * B + q[5]
-            xc[k] = u0[k] = q[6] * x1 + q[7] * y1 + q[10]
-            yc[k] = v0[k] = q[8] * x1 + q[9] * y1 + q[11]
-        for _ in range(FAST_SEED_STEPS):
-            for k in range(m):
-                u0[k], v0[k] = _poly_fixed_point(p, u0[k], v0[k], xc[k], yc[k])
+            xc[k], yc[k] = _affine_inverses(q, xc[k], yc[k])
+        for k in range(m):
+            u0[k], v0[k] = _poly_seed(q, p, xc[k], yc[k])
         for k in range(m):
             u0[k], v0[k], s2[k] = _poly_newton(p, u0[k], v0[k], xc[k], yc[k])
         # the table inverse where (u, v) is farther than ``reach`` from the lines of its
@@ -1170,8 +1223,8 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
                     idx, out_x, out_y, fill, tol, max_iter, zone_slack, edge_slack):
     """The points ``idx`` of :func:`_inverse`'s inputs that it left, one by one, through
     the same steps and :func:`_inverse_point`: sky -> meta (the series near the tangent
-    point, else the general formulas), the affine maps, the polynomial's fixed-point and
-    Newton steps, then the iterative paths. Writes their outputs; returns the count given
+    point, else the general formulas), the affine maps, the polynomial's seed and Newton
+    step, then the iterative paths. Writes their outputs; returns the count given
     ``fill``.
 
     A kernel of its own, called (from :func:`inverse_chunk`) only when a call has such
@@ -1187,17 +1240,13 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
         if sky:
             far = True
             if near:
-                xi, eta, far = _sky_to_tan_near(s, A, B)
+                X, Y, far = _sky_to_meta_near(s, tinv, A, B)
             if far:
                 xi, eta = _sky_to_tan(s, A, B)
-            A, B = _tan_to_meta(tinv, xi, eta)
-        x1 = q[0] * A + q[1] * B + q[4]
-        y1 = q[2] * A + q[3] * B + q[5]
-        xc = q[6] * x1 + q[7] * y1 + q[10]
-        yc = q[8] * x1 + q[9] * y1 + q[11]
-        u0, v0 = xc, yc
-        for _ in range(FAST_SEED_STEPS):
-            u0, v0 = _poly_fixed_point(p, u0, v0, xc, yc)
+                X, Y = _tan_to_meta(tinv, xi, eta)
+            A, B = X, Y
+        xc, yc = _affine_inverses(q, A, B)
+        u0, v0 = _poly_seed(q, p, xc, yc)
         u0, v0, s2 = _poly_newton(p, u0, v0, xc, yc)
         u, v, ok = _inverse_point_c(p, g, tx, ty, use_table, reach, curv, tol, max_iter,
                                     zone_slack, xc, yc, u0, v0, NEWTON_CURVATURE * s2 < tol)

@@ -24,10 +24,11 @@ __all__ = [
     "flat_pair",
     "flat_points",
     "forward_params",
-    "inverse_affines",
+    "inverse_vector",
     "invert_polynomial",
     "invert_table",
     "polynomial_params",
+    "polynomial_seed",
     "readonly",
     "shaped_pair",
     "table_arrays",
@@ -105,15 +106,74 @@ def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY
         affine1, affine2]).astype(float)
 
 
-def inverse_affines(p: np.ndarray) -> np.ndarray:
-    """Return ``q``: the inverse of ``p``'s second affine, then of its first (12 values)."""
-    out = []
-    for o in (32, 26):
-        m = np.array([[p[o], p[o + 1]], [p[o + 2], p[o + 3]]])
-        minv = np.linalg.inv(m)
-        t = -minv @ np.array([p[o + 4], p[o + 5]])
-        out += [minv[0, 0], minv[0, 1], minv[1, 0], minv[1, 1], t[0], t[1]]
-    return np.array(out)
+def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarray:
+    """Return ``q`` of the inverse kernel for the forward vector ``p``: the inverse of
+    ``p``'s second affine, then of its first (12 values; or ``affines`` as given), then the
+    seed of the polynomial inverse (:func:`polynomial_seed`)."""
+    if affines is None:
+        out = []
+        for o in (32, 26):
+            m = np.array([[p[o], p[o + 1]], [p[o + 2], p[o + 3]]])
+            minv = np.linalg.inv(m)
+            t = -minv @ np.array([p[o + 4], p[o + 5]])
+            out += [minv[0, 0], minv[0, 1], minv[1, 0], minv[1, 1], t[0], t[1]]
+        affines = np.array(out)
+    return np.concatenate([affines, polynomial_seed(p)])
+
+
+#: Where :func:`polynomial_seed` fits the inverse: table-corrected positions over
+#: ``centre +- SEED_REACH * norm`` of the polynomial's normalisation (the chip, and ~100
+#: px in x, ~50 px in y beyond it).
+SEED_REACH: float = 1.05
+
+_SEEDS: dict[bytes, np.ndarray] = {}
+
+
+def polynomial_seed(p: np.ndarray) -> np.ndarray:
+    """The seed of the inverse kernel's polynomial inverse for the forward vector ``p``
+    (``q[SEED_AT:]``, 2 x :data:`~wfc3gwcs.fast.kernels.N_SEED` values): the
+    coefficients ``c_ij`` (``i`` then ``j``, ``i + j <= SEED_DEGREE``) of
+    :func:`~wfc3gwcs.models.polynomial.fit_inverse_start` for ``p``'s current
+    polynomial (evaluated by the forward kernel, so the seed follows every edit), in
+    ``p``'s normalisation. Zeros (the corrected position itself) if the polynomial is not
+    finite. Only a start: the kernel checks each point's Newton step after it."""
+    from ..models.polynomial import fit_inverse_start
+
+    key = np.asarray(p[2:26], dtype=float).tobytes()
+    hit = _SEEDS.get(key)
+    if hit is not None:
+        return hit
+    seed = np.zeros(2 * kernels.N_SEED)
+    if np.all(np.isfinite(p[2:26])) and p[4] != 0.0 and p[5] != 0.0:
+        poly = np.array(p, dtype=float)  # the polynomial step alone
+        poly[0:2] = 0.0
+        poly[26:38] = IDENTITY_AFFINE + IDENTITY_AFFINE
+        poly = readonly(poly)
+
+        def displacement(u, v):
+            (u, v), shape = _flat(u, v)
+            xc, yc = np.empty_like(u), np.empty_like(v)
+            kernels.run(kernels.forward,
+                        (poly, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, NO_T, NO_S,
+                         NO_BOX, 0), (u, v), (xc, yc), (np.nan,))
+            return (xc - u).reshape(shape), (yc - v).reshape(shape)
+
+        centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
+        domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
+                       for c, n in zip(centre, norm, strict=True))
+        with np.errstate(all="ignore"):
+            fits = fit_inverse_start(displacement, domain, degree=kernels.SEED_DEGREE,
+                                     centre=centre, norm=norm, shape=(21, 41))
+        coef = [float(getattr(f, f"c{i}_{j}").value) for f in fits
+                for i in range(kernels.SEED_DEGREE + 1)
+                for j in range(kernels.SEED_DEGREE + 1 - i)]
+        if np.all(np.isfinite(coef)):
+            seed = np.array(coef)
+    seed.flags.writeable = False
+    if len(_SEEDS) >= 64:
+        _SEEDS.pop(next(iter(_SEEDS)))
+    _SEEDS[key] = seed
+    return seed
 
 
 def flat_pair(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
@@ -178,7 +238,7 @@ def _flat(a, b):
 
 
 _ZERO_P = forward_params()
-_ZERO_Q = inverse_affines(_ZERO_P)
+_ZERO_Q = inverse_vector(_ZERO_P)
 
 
 def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
@@ -216,7 +276,7 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     p = polynomial_params(parts)
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
     kernels.run(kernels.inverse,
-                (inverse_affines(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
+                (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
                  0.0, NO_T, NO_S, NO_BOX, 0),
                 (xc, yc), (out_x, out_y),
                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))

@@ -21,6 +21,7 @@ __all__ = [
     "BASIS_POWERS",
     "TERM_PARAMETERS",
     "PolynomialParts",
+    "fit_inverse_start",
     "normalised_polynomial",
     "poly_basis",
     "polynomial_coefficients",
@@ -149,3 +150,28 @@ def poly_basis(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     np.multiply(out[:, 5], s, out=out[:, 8])
     np.multiply(out[:, 5], t, out=out[:, 9])
     return out
+
+
+def fit_inverse_start(displacement, domain, *, degree: int,
+                      centre: tuple[float, float] = POLY_CENTRE,
+                      norm: tuple[float, float] = POLY_NORM,
+                      shape: tuple[int, int] = (49, 97)) -> tuple[Polynomial2D, Polynomial2D]:
+    """A fitted start of the inverse of ``(u, v) -> (u, v) + P(u, v)`` (paper convention).
+
+    Returns ``(Q_x, Q_y)``: ``Polynomial2D(degree)`` in the normalised corrected position
+    ``((xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1])`` with
+    ``u ~ xc + Q_x``, ``v ~ yc + Q_y``; least squares on a grid of ``shape`` (rows,
+    columns) table-corrected positions over ``domain`` ``((x0, x1), (y0, y1))``.
+    ``displacement(u, v)`` returns ``P``. Used by the inverse kernel (its seed) and the
+    portable ASDF form (its stored start).
+    """
+    from astropy.modeling.fitting import LinearLSQFitter
+
+    (x0, x1), (y0, y1) = domain
+    u, v = np.meshgrid(np.linspace(x0, x1, shape[1]), np.linspace(y0, y1, shape[0]))
+    du, dv = displacement(u, v)
+    xc, yc = u + du, v + dv
+    s, t = (xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1]
+    fitter = LinearLSQFitter()
+    qx, qy = (fitter(Polynomial2D(degree), s, t, target) for target in (u - xc, v - yc))
+    return qx, qy

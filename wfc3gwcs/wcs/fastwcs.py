@@ -189,15 +189,12 @@ class _Plan:
         return q, p, solver.tolerance, solver.max_iterations, tinv, s
 
     def _inverse_vectors(self, q, p) -> tuple:
-        t = self.meta()
+        t, s = self.meta(), self._sky()
         cached = self._t_cache
-        if cached is None or cached[0] is not t:
-            m = t[4:8].reshape(2, 2)
-            minv = np.linalg.inv(m)
-            tr = -minv @ np.array(t[8:10])
-            cached = (t, np.concatenate([minv.ravel(), tr, t[:4]]))
+        if cached is None or cached[0] is not t or cached[1] is not s:
+            cached = (t, s, kernels.tan_inverse_params(t, s))
             self._t_cache = cached
-        return q, self._with_ltv(p), cached[1], self._sky()
+        return q, self._with_ltv(p), cached[2], s
 
     def _sky(self) -> np.ndarray:
         v = self.sky()
