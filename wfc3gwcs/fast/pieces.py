@@ -161,13 +161,16 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
         centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
         domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
                        for c, n in zip(centre, norm, strict=True))
-        with np.errstate(all="ignore"):
-            fits = fit_inverse_start(displacement, domain, degree=kernels.SEED_DEGREE,
-                                     centre=centre, norm=norm, shape=(21, 41))
+        try:
+            with np.errstate(all="ignore"):
+                fits = fit_inverse_start(displacement, domain, degree=kernels.SEED_DEGREE,
+                                         centre=centre, norm=norm, shape=(21, 41))
+        except (ValueError, np.linalg.LinAlgError):
+            fits = ()
         coef = [float(getattr(f, f"c{i}_{j}").value) for f in fits
                 for i in range(kernels.SEED_DEGREE + 1)
                 for j in range(kernels.SEED_DEGREE + 1 - i)]
-        if np.all(np.isfinite(coef)):
+        if coef and np.all(np.isfinite(coef)):
             seed = np.array(coef)
     seed.flags.writeable = False
     if len(_SEEDS) >= 64:

@@ -162,16 +162,24 @@ def fit_inverse_start(displacement, domain, *, degree: int,
     ``((xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1])`` with
     ``u ~ xc + Q_x``, ``v ~ yc + Q_y``; least squares on a grid of ``shape`` (rows,
     columns) table-corrected positions over ``domain`` ``((x0, x1), (y0, y1))``.
-    ``displacement(u, v)`` returns ``P``. Used by the inverse kernel (its seed) and the
-    portable ASDF form (its stored start).
+    ``displacement(u, v)`` returns ``P``; ``ValueError`` if it is not finite there. Used
+    by the inverse kernel (its seed) and the portable ASDF form (its stored start).
     """
-    from astropy.modeling.fitting import LinearLSQFitter
+    from scipy.linalg import solve_triangular
 
     (x0, x1), (y0, y1) = domain
     u, v = np.meshgrid(np.linspace(x0, x1, shape[1]), np.linspace(y0, y1, shape[0]))
-    du, dv = displacement(u, v)
+    du, dv = (np.ravel(d) for d in displacement(u, v))
+    if not (np.all(np.isfinite(du)) and np.all(np.isfinite(dv))):
+        raise ValueError("the polynomial is not finite over the domain of its inverse's"
+                         f" start {domain!r} (paper convention)")
+    u, v = u.ravel(), v.ravel()
     xc, yc = u + du, v + dv
     s, t = (xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1]
-    fitter = LinearLSQFitter()
-    qx, qy = (fitter(Polynomial2D(degree), s, t, target) for target in (u - xc, v - yc))
-    return qx, qy
+    basis = Polynomial2D(degree)
+    design = np.asarray(basis.fit_deriv(s, t, *basis.parameters))  # (points, terms)
+    # least squares by QR (numpy's SVD-based lstsq took ~40 ms here, QR 0.4 ms)
+    q, r = np.linalg.qr(design)
+    coef = solve_triangular(r, q.T @ np.stack([-du, -dv], axis=1))
+    return tuple(Polynomial2D(degree, **dict(zip(basis.param_names, c, strict=True)))
+                 for c in coef.T)
