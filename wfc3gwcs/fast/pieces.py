@@ -10,6 +10,7 @@ other pieces set to the identity, and runs the kernel. Positions in the paper's 
 from __future__ import annotations
 
 import numpy as np
+from astropy.modeling.models import Polynomial2D
 
 from ..conventions import POLY_CENTRE, POLY_NORM
 from ..models.lithographic import masked_points, split_mask
@@ -127,6 +128,7 @@ def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarr
 SEED_REACH: float = 1.05
 
 _SEEDS: dict[bytes, np.ndarray] = {}
+_CUBIC = Polynomial2D(3)  # evaluates p's polynomials (astropy order) for the seed
 
 
 def polynomial_seed(p: np.ndarray) -> np.ndarray:
@@ -134,9 +136,10 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
     (``q[SEED_AT:]``, 2 x :data:`~wfc3gwcs.fast.kernels.N_SEED` values): the
     coefficients ``c_ij`` (``i`` then ``j``, ``i + j <= SEED_DEGREE``) of
     :func:`~wfc3gwcs.models.polynomial.fit_inverse_start` for ``p``'s current
-    polynomial (evaluated by the forward kernel, so the seed follows every edit), in
-    ``p``'s normalisation. Zeros (the corrected position itself) if the polynomial is not
-    finite. Only a start: the kernel checks each point's Newton step after it."""
+    polynomial (so the seed follows every edit; evaluated by astropy, as the composable
+    chain is: no kernel needs compiling), in ``p``'s normalisation. Zeros (the corrected
+    position itself) if the polynomial is not finite. Only a start: the kernel checks each
+    point's Newton step after it."""
     from ..models.polynomial import fit_inverse_start
 
     key = np.asarray(p[2:26], dtype=float).tobytes()
@@ -145,18 +148,9 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
         return hit
     seed = np.zeros(2 * kernels.N_SEED)
     if np.all(np.isfinite(p[2:26])) and p[4] != 0.0 and p[5] != 0.0:
-        poly = np.array(p, dtype=float)  # the polynomial step alone
-        poly[0:2] = 0.0
-        poly[26:38] = IDENTITY_AFFINE + IDENTITY_AFFINE
-        poly = readonly(poly)
-
-        def displacement(u, v):
-            (u, v), shape = _flat(u, v)
-            xc, yc = np.empty_like(u), np.empty_like(v)
-            kernels.run(kernels.forward,
-                        (poly, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, NO_T, NO_S,
-                         NO_BOX, 0), (u, v), (xc, yc), (np.nan,))
-            return (xc - u).reshape(shape), (yc - v).reshape(shape)
+        def displacement(u, v):  # astropy's Polynomial2D, as in the composable chain
+            s, t = (u + p[2]) * p[4], (v + p[3]) * p[5]
+            return _CUBIC.evaluate(s, t, *p[6:16]), _CUBIC.evaluate(s, t, *p[16:26])
 
         centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
         domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
