@@ -49,6 +49,7 @@ from astropy.modeling.models import (
     AffineTransformation2D,
     Identity,
     Mapping,
+    Polynomial2D,
     Scale,
     Shift,
     Tabular2D,
@@ -317,9 +318,10 @@ def _start_polynomial(polynomial: Model, domain, reach: float) -> CompoundModel:
     ``domain`` widened by ``reach`` + 2 px."""
     (x0, x1), (y0, y1) = domain
     pad = reach + 2.0
-    fits = fit_inverse_start(polynomial, ((x0 - pad, x1 + pad), (y0 - pad, y1 + pad)),
-                             degree=START_DEGREE)
-    fits[0].name, fits[1].name = "start_x", "start_y"
+    names, coef = fit_inverse_start(polynomial, ((x0 - pad, x1 + pad), (y0 - pad, y1 + pad)),
+                                    degree=START_DEGREE)
+    fits = [Polynomial2D(START_DEGREE, name=name, **dict(zip(names, c, strict=True)))
+            for name, c in zip(("start_x", "start_y"), coef, strict=True)]
     model = Identity(2) + (_normalise() | Mapping((0, 1, 0, 1)) | (fits[0] & fits[1]))
     model.name = "fitted_inverse_polynomial"
     return model

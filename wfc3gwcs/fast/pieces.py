@@ -155,17 +155,17 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
         centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
         domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
                        for c, n in zip(centre, norm, strict=True))
+        d = kernels.SEED_DEGREE
         try:
             with np.errstate(all="ignore"):
-                fits = fit_inverse_start(displacement, domain, degree=kernels.SEED_DEGREE,
-                                         centre=centre, norm=norm, shape=(21, 41))
-        except (ValueError, np.linalg.LinAlgError):
-            fits = ()
-        coef = [float(getattr(f, f"c{i}_{j}").value) for f in fits
-                for i in range(kernels.SEED_DEGREE + 1)
-                for j in range(kernels.SEED_DEGREE + 1 - i)]
-        if coef and np.all(np.isfinite(coef)):
-            seed = np.array(coef)
+                names, coef = fit_inverse_start(displacement, domain, degree=d,
+                                                centre=centre, norm=norm, shape=(21, 41))
+        except (ValueError, np.linalg.LinAlgError):  # not finite, or singular
+            names, coef = (), np.zeros((2, 0))
+        at = {name: k for k, name in enumerate(names)}
+        if at and np.all(np.isfinite(coef)):  # the kernel's order: i, then j
+            order = [at[f"c{i}_{j}"] for i in range(d + 1) for j in range(d + 1 - i)]
+            seed = np.concatenate([coef[0, order], coef[1, order]])
     seed.flags.writeable = False
     if len(_SEEDS) >= 64:
         _SEEDS.pop(next(iter(_SEEDS)))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from astropy.modeling import CompoundModel, Model
@@ -152,21 +153,26 @@ def poly_basis(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=8)
+def _monomials(degree: int) -> Polynomial2D:
+    return Polynomial2D(degree)
+
+
 def fit_inverse_start(displacement, domain, *, degree: int,
                       centre: tuple[float, float] = POLY_CENTRE,
                       norm: tuple[float, float] = POLY_NORM,
-                      shape: tuple[int, int] = (49, 97)) -> tuple[Polynomial2D, Polynomial2D]:
+                      shape: tuple[int, int] = (49, 97)) -> tuple[tuple[str, ...], np.ndarray]:
     """A fitted start of the inverse of ``(u, v) -> (u, v) + P(u, v)`` (paper convention).
 
-    Returns ``(Q_x, Q_y)``: ``Polynomial2D(degree)`` in the normalised corrected position
-    ``((xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1])`` with
-    ``u ~ xc + Q_x``, ``v ~ yc + Q_y``; least squares on a grid of ``shape`` (rows,
-    columns) table-corrected positions over ``domain`` ``((x0, x1), (y0, y1))``.
-    ``displacement(u, v)`` returns ``P``; ``ValueError`` if it is not finite there. Used
-    by the inverse kernel (its seed) and the portable ASDF form (its stored start).
+    Returns ``(names, coef)``: the parameter names of ``Polynomial2D(degree)`` and their
+    values (``coef[0]`` for ``Q_x``, ``coef[1]`` for ``Q_y``), polynomials in the
+    normalised corrected position ``((xc - centre[0]) / norm[0], (yc - centre[1]) /
+    norm[1])`` with ``u ~ xc + Q_x``, ``v ~ yc + Q_y``; least squares on a grid of
+    ``shape`` (rows, columns) table-corrected positions over ``domain``
+    ``((x0, x1), (y0, y1))``. ``displacement(u, v)`` returns ``P``; ``ValueError`` if it
+    is not finite there. Used by the inverse kernel (its seed) and the portable ASDF form
+    (its stored start).
     """
-    from scipy.linalg import solve_triangular
-
     (x0, x1), (y0, y1) = domain
     u, v = np.meshgrid(np.linspace(x0, x1, shape[1]), np.linspace(y0, y1, shape[0]))
     du, dv = (np.ravel(d) for d in displacement(u, v))
@@ -176,10 +182,10 @@ def fit_inverse_start(displacement, domain, *, degree: int,
     u, v = u.ravel(), v.ravel()
     xc, yc = u + du, v + dv
     s, t = (xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1]
-    basis = Polynomial2D(degree)
+    basis = _monomials(degree)
     design = np.asarray(basis.fit_deriv(s, t, *basis.parameters))  # (points, terms)
-    # least squares by QR (numpy's SVD-based lstsq took ~40 ms here, QR 0.4 ms)
-    q, r = np.linalg.qr(design)
-    coef = solve_triangular(r, q.T @ np.stack([-du, -dv], axis=1))
-    return tuple(Polynomial2D(degree, **dict(zip(basis.param_names, c, strict=True)))
-                 for c in coef.T)
+    # least squares by the normal equations: the monomials of the normalised position are
+    # well conditioned, and this stays off LAPACK's threaded QR/SVD, which took 5-40 ms
+    # here for 861 x 15 when OpenBLAS's threads had to wake up (this: ~0.05 ms)
+    coef = np.linalg.solve(design.T @ design, design.T @ np.stack([-du, -dv], axis=1))
+    return basis.param_names, coef.T
