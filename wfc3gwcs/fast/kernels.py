@@ -1149,9 +1149,13 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         while k < m:
             u, v = u0[k], v0[k]
             done = NEWTON_CURVATURE * s2[k] < tol
-            if not (use_table and done):
+            if not use_table:
                 slow[k] = not done
                 nslow += not done
+                k += 1
+                continue
+            if not done:  # the per-point path (flagged by the pass after the loop)
+                xt[k] = math.nan
                 k += 1
                 continue
             if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
@@ -1169,8 +1173,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     ok = u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi
                 if not ok:
                     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
-                    slow[k] = True
-                    nslow += 1
+                    xt[k] = math.nan
                     k += 1
                     continue
             # the run of points from k that start in this cell (on a grid, tens)
@@ -1186,13 +1189,19 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 dx, dy = _newton_step(tcell, x, y, uj, vj)
                 x -= dx
                 y -= dy
-                xt[j] = x
-                yt[j] = y
                 ok = (((curv * (dx * dx + dy * dy) < tol) | ((abs(dx) < tol) & (abs(dy) < tol)))
                       & (x > c0) & (x < c1) & (y > c2) & (y < c3))
-                slow[j] = not ok
-                nslow += not ok
+                # not accepted: NaN, flagged in the pass below (a flag stored here, one
+                # byte a point, cost ~2 ns a point: the loop vectorised worse)
+                xt[j] = x if ok else math.nan
+                yt[j] = y
             k = e
+        if use_table:
+            # every point's xt is written above, NaN where the per-point path takes over
+            for k in range(m):
+                b = xt[k] != xt[k]
+                slow[k] = b
+                nslow += b
         if not use_table:
             xt[:m] = u0[:m]
             yt[:m] = v0[:m]
