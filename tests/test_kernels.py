@@ -211,3 +211,65 @@ def test_a_native_pole_longitude_other_than_180_deg_matches_gwcs(rng):
     xg, yg = WCS.invert(w, ra, dec)
     assert np.max(np.abs(xi - xg)) < 1e-8 and np.max(np.abs(yi - yg)) < 1e-8
     assert np.max(np.abs(xi - x)) < 1e-8 and np.max(np.abs(yi - y)) < 1e-8
+
+
+@pytest.mark.parametrize(("filter", "chip"), [("F606W", 1), ("F225W", 2), ("F850LP", 2)])
+def test_branch_free_inverse_passes_take_the_points_away_from_lines(filter, chip):
+    """The seed, the one Newton step of the polynomial and the table's cell step accept
+    the points farther than 2 px from a line (from the sky, the series): at most 0.1% are
+    left to the per-point kernel (measured: 0 for these chip 2 solutions; 189 of 680064 for
+    F606W chip 1, where the table is steep enough that its cell step's error bound is not
+    met). The per-point kernel would give the same numbers, slowly, so only this count
+    shows the fast passes at work."""
+    from wfc3gwcs.fast.pieces import EDGE_SLACK, ZONE_SLACK
+    from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+
+    w = example_wcs(filter, chip)
+    plan = w._fast_plan()
+    q, p, tol, max_iter, tinv, s = plan.inverse()
+    g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
+    assert use_table
+    y, x = np.mgrid[3.0:2048.0:3.7, 3.0:4093.0:3.3]
+    paper_x, paper_y = x + 0.5, y + 0.5
+    far = (np.min(np.abs(paper_x[..., None] - np.array(X_LINES)), axis=-1) > 2.0) & (
+        np.abs(paper_y - Y_LINE[chip]) > 2.0)
+    x, y = x[far], y[far]
+    ra, dec = w(x, y)
+    out_x, out_y = np.empty_like(ra), np.empty_like(dec)
+    pending = np.empty(kernels.PENDING, dtype=np.int64)
+    kernels._ready(kernels.inverse)
+    start, left = 0, []
+    while start < ra.size:
+        _, npend, start = kernels.inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s,
+                                          kernels.NO_BOX, kernels.INVERSE_SKY, ra, dec,
+                                          out_x, out_y, np.nan, tol, max_iter, ZONE_SLACK,
+                                          EDGE_SLACK, pending, start)
+        left += pending[:npend].tolist()
+    assert len(left) <= 1e-3 * ra.size
+    done = np.ones(ra.size, dtype=bool)
+    done[left] = False
+    assert np.max(np.hypot(out_x - x, out_y - y)[done]) < 1e-6
+
+
+@njit
+def _seed_at(q, p, xc, yc, out_u, out_v):
+    for i in range(xc.size):
+        out_u[i], out_v[i] = kernels._poly_seed(q, p, xc[i], yc[i])
+
+
+def test_the_kernel_evaluates_the_seed_in_its_layout(rng):
+    """``q[SEED_AT:]`` holds c_ij, i then j, i + j <= SEED_DEGREE, x then y."""
+    d, n = kernels.SEED_DEGREE, kernels.N_SEED
+    powers = [(i, j) for i in range(d + 1) for j in range(d + 1 - i)]
+    assert len(powers) == n
+    q = np.concatenate([np.zeros(kernels.SEED_AT), rng.normal(size=2 * n)])
+    p = wfc3gwcs.distortion_model("F606W", 1).forward_params()
+    xc, yc = rng.uniform(-50, 4150, 1000), rng.uniform(-50, 2100, 1000)
+    u, v = np.empty_like(xc), np.empty_like(yc)
+    _seed_at(q, p, xc, yc, u, v)
+    S, T = (xc + p[2]) * p[4], (yc + p[3]) * p[5]
+    c = q[kernels.SEED_AT:]
+    eu = xc + sum(c[k] * S**i * T**j for k, (i, j) in enumerate(powers))
+    ev = yc + sum(c[n + k] * S**i * T**j for k, (i, j) in enumerate(powers))
+    np.testing.assert_allclose(u, eu, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(v, ev, rtol=0, atol=1e-9)

@@ -577,8 +577,9 @@ def _poly_fixed_point(p, u, v, xc, yc):
 
 @_inline
 def _seed_poly(c, o, S, T):
-    """``sum c[o + k] S**i T**j`` over ``i + j <= 4`` (SEED_DEGREE), ``k`` running over
-    ``i``, then ``j`` (the layout of ``pieces.polynomial_seed``)."""
+    """``sum c[o + k] S**i T**j`` over ``i + j <= 4``, ``k`` running over ``i``, then
+    ``j`` (the layout of ``pieces.polynomial_seed``), by Horner in T then S; written out
+    for SEED_DEGREE = 4 (a test holds it to the layout)."""
     a0 = c[o] + T * (c[o + 1] + T * (c[o + 2] + T * (c[o + 3] + T * c[o + 4])))
     a1 = c[o + 5] + T * (c[o + 6] + T * (c[o + 7] + T * c[o + 8]))
     a2 = c[o + 9] + T * (c[o + 10] + T * c[o + 11])
