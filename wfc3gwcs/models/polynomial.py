@@ -174,12 +174,12 @@ def fit_inverse_start(displacement, domain, *, degree: int,
     (its stored start).
     """
     (x0, x1), (y0, y1) = domain
-    u, v = np.meshgrid(np.linspace(x0, x1, shape[1]), np.linspace(y0, y1, shape[0]))
+    u, v = (a.ravel() for a in np.meshgrid(np.linspace(x0, x1, shape[1]),
+                                           np.linspace(y0, y1, shape[0])))
     du, dv = (np.ravel(d) for d in displacement(u, v))
     if not (np.all(np.isfinite(du)) and np.all(np.isfinite(dv))):
         raise ValueError("the polynomial is not finite over the domain of its inverse's"
                          f" start {domain!r} (paper convention)")
-    u, v = u.ravel(), v.ravel()
     xc, yc = u + du, v + dv
     s, t = (xc - centre[0]) / norm[0], (yc - centre[1]) / norm[1]
     basis = _monomials(degree)
