@@ -162,6 +162,15 @@ def test_scale_off_by_more_than_1e_3_is_refused(tmp_path):
     assert "fitted with rms" not in message  # the residuals themselves are fine
 
 
+@pytest.mark.parametrize("value", [2.225073858507e-311, 1e-300, 0.5, 1.5, 1e300])
+def test_vafactor_that_is_not_an_aberration_factor_is_refused(tmp_path, value):
+    # found by the property test: a denormal VAFACTOR made the fitted scale ratio infinite
+    def bad(h):
+        h[1].header["VAFACTOR"] = value
+
+    _raises(_write(tmp_path, bad), HeaderError, "VAFACTOR", repr(value), "0.99", "1.01")
+
+
 def test_check_pointing_fit_thresholds_are_the_documented_ones():
     from wfc3gwcs.wcs.fit import MAX_FIT_RMS_PX, MAX_SCALE_OFFSET
 

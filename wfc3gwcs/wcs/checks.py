@@ -31,6 +31,13 @@ class HeaderError(ValueError):
     """A FITS header the Bellini et al. (2011) solution cannot be applied to."""
 
 
+#: Accepted range of VAFACTOR, the velocity-aberration scale factor of the exposure
+#: (``1 + v cos(theta) / c``: HST's and the Earth's velocities, |v| < 40 km/s, keep it within
+#: 1.4e-4 of 1). A value outside 1 +- 0.01 is not an aberration factor (a corrupted or
+#: foreign header) and would scale the plate scale by it.
+VAFACTOR_RANGE: tuple[float, float] = (0.99, 1.01)
+
+
 #: Keywords of the celestial WCS that must be present as finite numbers (the header's
 #: linear WCS: reference pixel, reference value and the CD matrix of an _flt/_flc file).
 WCS_KEYWORDS: tuple[str, ...] = ("CRPIX1", "CRPIX2", "CRVAL1", "CRVAL2",

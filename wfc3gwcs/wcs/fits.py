@@ -27,6 +27,7 @@ from ..distortion import distortion_model
 from ..solution import FILTERS, Solution
 from ..solutions import SolutionLike, solution_for
 from .checks import (
+    VAFACTOR_RANGE,
     HeaderError,
     check_sci_extensions,
     check_wcs_keywords,
@@ -273,6 +274,10 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     check_wcs_keywords(header, where)  # after astropy's own warnings were shown
     vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
                               "VAFACTOR", where, positive=True)
+    lo, hi = VAFACTOR_RANGE
+    if not lo <= vafactor <= hi:
+        raise HeaderError(f"{where}: VAFACTOR = {vafactor!r}; a velocity-aberration factor"
+                          f" is within {lo} <= VAFACTOR <= {hi} (|v| / c < 1.4e-4 for HST)")
     orientat = header.get("ORIENTAT")
     return ChipHeader(
         ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
