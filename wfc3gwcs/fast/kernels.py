@@ -129,7 +129,18 @@ def _jit(func):
         return njit(cache=False, nogil=True, error_model="numpy", fastmath=_FMA)(func)
 
 
+#: Helpers of the branch-free passes: inlined into numba's IR, so that the compiler
+#: vectorises the loops calling them (called apart, their array arguments' reference
+#: counts stay in the loops: the inverse 2.5x slower).
 _inline = njit(inline="always", error_model="numpy")
+
+#: Helpers of the scalar paths (grid lookups, the general sky formulas, the iterative
+#: inverses): compiled once, apart, and shared by every kernel calling them, instead of
+#: being typed and lowered again at each call site (numba's cost is ~2 ms a statement:
+#: the forward and the inverse together compiled in 7.6 s instead of 8.9 s; issue 13).
+#: No Python wrappers: only kernels call them.
+_apart = njit(error_model="numpy", fastmath=_FMA, no_cpython_wrapper=True,
+              no_cfunc_wrapper=True)
 
 
 #: Bytes left unused after each of a kernel's chunk buffers. Buffers allocated one after
@@ -395,7 +406,7 @@ def table_curvature(g, table_x, table_y) -> float:
 # kernels compile faster than with one array per field.
 
 
-@_inline
+@_apart
 def _grid(g):
     """``(gf, gi, ax, ay)``: the arrays of a :class:`KernelGrid` and the field positions of
     its two axes (see above)."""
@@ -414,7 +425,7 @@ def _grid(g):
     return gf, gi, ax, ay
 
 
-@_inline
+@_apart
 def _zone(gf, gi, ax, v):
     # Zone index of finite v; a point on a line belongs to the zone above it if ``upper``.
     # Outside the edges: the first or the last zone. The slice's zone, then one step up or
@@ -429,7 +440,7 @@ def _zone(gf, gi, ax, v):
     return z
 
 
-@_inline
+@_apart
 def _interval(gf, gi, ax, z, v):
     """Table column (row) ``i0`` of the node interval of finite ``v`` in zone ``z``.
 
@@ -446,7 +457,7 @@ def _interval(gf, gi, ax, z, v):
     return s0 + k
 
 
-@_inline
+@_apart
 def _own_cell(gf, gi, ax, v):
     """``(zone, i0)`` of finite ``v`` in its own zone: the same as :func:`_zone` then
     :func:`_interval`, found in the cell bucket table (:func:`_cell_buckets`) with one
@@ -457,7 +468,7 @@ def _own_cell(gf, gi, ax, v):
     return gi[ax[19] + i0], i0
 
 
-@_inline
+@_apart
 def _extent(gf, gi, ax, z, i0):
     """``(lo, hi)``: where the interval of node ``i0`` in zone ``z`` is the one in use
     (beyond the zone's outer nodes: +-1e300). Branch-free."""
@@ -468,7 +479,7 @@ def _extent(gf, gi, ax, z, i0):
     return lo, hi
 
 
-@_inline
+@_apart
 def _cell_range(gf, gi, ax, z, i0):
     """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (in
     the forward, which never extends a zone). Branch-free."""
@@ -476,7 +487,7 @@ def _cell_range(gf, gi, ax, z, i0):
     return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
 
 
-@_inline
+@_apart
 def _corners(t, i0, j0):
     # The four node values around (i0, j0); past the last node (a single-node zone, whose
     # weight is 0) the last one repeats.
@@ -493,7 +504,7 @@ def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
             (atop - abot) * ky)
 
 
-@_inline
+@_apart
 def _table_at(gf, gi, ax, ay, tx, ty, x, y):
     """Table values and Jacobian at (x, y), each point in its own zone."""
     i0 = _own_cell(gf, gi, ax, x)[1]
@@ -508,7 +519,7 @@ def _table_at(gf, gi, ax, ay, tx, ty, x, y):
     return vx, vy, vxx, vxy, vyx, vyy
 
 
-@_inline
+@_apart
 def _snap(lo, hi, first, last, v, slack, upper):
     """``v`` moved into the zone ``[lo, hi]`` if within ``slack`` of it, and whether it was.
 
@@ -528,7 +539,7 @@ def _snap(lo, hi, first, last, v, slack, upper):
     return v, inside
 
 
-@_inline
+@_apart
 def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0):
     """The bilinear cell of node intervals (i0, j0) in zones (zx, zy): its extent, origin
     node, 1/spans and the corner values of both tables. Branch-free."""
@@ -615,7 +626,7 @@ def _affine_inverses(q, X, Y):
     return q[6] * x1 + q[7] * y1 + q[10], q[8] * x1 + q[9] * y1 + q[11]
 
 
-@_inline
+@_apart
 def _slow_poly_inverse(p, xc, yc, tol, max_iter):
     # Four fixed-point steps, then Newton to convergence.
     u, v = xc, yc
@@ -689,7 +700,7 @@ def _meta_to_tan(t, X, Y):
     return t[4] * uu + t[5] * vv + t[8], t[6] * uu + t[7] * vv + t[9]
 
 
-@_inline
+@_apart
 def _tan_to_meta(tinv, xi, eta):
     """Tangent plane (arcsec) -> meta (paper): the inverse of :func:`_meta_to_tan`."""
     uu = tinv[0] * xi + tinv[1] * eta + tinv[4]
@@ -720,7 +731,7 @@ def _tan_to_sky(s, xi, eta):
     return alpha, math.degrees(math.atan2(w, math.hypot(u, v)))
 
 
-@_inline
+@_apart
 def _sky_to_tan(s, alpha, delta):
     ap, pp = s[2], s[4]
     a = math.radians(alpha) - ap
@@ -1204,8 +1215,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 slow[k] = b
                 nslow += b
         if not use_table:
-            xt[:m] = u0[:m]
-            yt[:m] = v0[:m]
+            # an element loop, not ``xt[:m] = u0[:m]``: numba's slice assignment brings a
+            # shape-mismatch error whose message formatting took 2 s to compile (issue 13)
+            for k in range(m):
+                xt[k] = u0[k]
+                yt[k] = v0[k]
         nfill = 0
         for k in range(m):
             u, v = xt[k], yt[k]
@@ -1278,7 +1292,7 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
     return bad
 
 
-_inverse_point_c = _jit(_inverse_point)  # compiled once, apart (not inlined)
+_inverse_point_c = _apart(_inverse_point)
 forward = _jit(_forward)
 inverse = _jit(_inverse)
 inverse_points = _jit(_inverse_points)
