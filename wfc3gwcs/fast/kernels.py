@@ -139,8 +139,8 @@ _inline = njit(inline="always", error_model="numpy")
 #: being typed and lowered again at each call site (numba's cost is ~2 ms a statement:
 #: the forward and the inverse together compiled in 7.6 s instead of 8.9 s; issue 13).
 #: No Python wrappers: only kernels call them.
-_apart = njit(error_model="numpy", fastmath=_FMA, no_cpython_wrapper=True,
-              no_cfunc_wrapper=True)
+_apart = njit(error_model="numpy", fastmath=_FMA,  # type: ignore[call-overload]
+              no_cpython_wrapper=True, no_cfunc_wrapper=True)  # (options numba's stubs omit)
 
 
 #: Bytes left unused after each of a kernel's chunk buffers. Buffers allocated one after
