@@ -94,15 +94,11 @@ def correct(x, y, *, filter: str, chip: int, origin: str | int = "0", solution=N
         return lazy_pair(lambda a, b: model(a + shift, b + shift), x, y)
     model = distortion_model(filter, chip, solution=sol)
     if _is_masked(x) or _is_masked(y):
+        # the fused model evaluates (and checks) only the unmasked points and masks its
+        # outputs where either input is masked
         (xv, xm), (yv, ym) = _unmasked(x), _unmasked(y)
-        xv, yv = _as_float(xv, "x"), _as_float(yv, "y")
-        xv, yv, xm, ym = np.broadcast_arrays(xv, yv, xm, ym)
-        mask = xm | ym
-        X, Y = np.full(xv.shape, np.nan), np.full(xv.shape, np.nan)
-        if (~mask).any():
-            X[~mask], Y[~mask] = model(xv[~mask] + shift, yv[~mask] + shift)
-        return (np.ma.array(X, mask=mask, fill_value=np.nan),
-                np.ma.array(Y, mask=mask.copy(), fill_value=np.nan))
+        return model(np.ma.array(_as_float(xv, "x") + shift, mask=xm),
+                     np.ma.array(_as_float(yv, "y") + shift, mask=ym))
     return model(_as_float(x, "x") + shift, _as_float(y, "y") + shift)
 
 
