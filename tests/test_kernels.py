@@ -273,3 +273,25 @@ def test_the_kernel_evaluates_the_seed_in_its_layout(rng):
     ev = yc + sum(c[n + k] * S**i * T**j for k, (i, j) in enumerate(powers))
     np.testing.assert_allclose(u, eu, rtol=0, atol=1e-9)
     np.testing.assert_allclose(v, ev, rtol=0, atol=1e-9)
+
+
+def test_the_kernels_assign_no_slices():
+    # ``a[i:j] = b[i:j]`` in a numba kernel brings numba's shape-mismatch error, whose
+    # message formatting took 2 s of the inverse's first compile (issue 13): the kernels
+    # copy element by element instead
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(kernels))
+    compiled = {obj.py_func.__name__ for obj in vars(kernels).values()
+                if hasattr(obj, "py_func")}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and node.name in compiled:
+            for sub in ast.walk(node):
+                targets = (sub.targets if isinstance(sub, ast.Assign)
+                           else [sub.target] if isinstance(sub, ast.AugAssign) else [])
+                found += [f"{node.name} line {sub.lineno}" for t in targets
+                          if isinstance(t, ast.Subscript) and isinstance(t.slice, ast.Slice)]
+    assert len(compiled) > 20  # the helpers and kernels were found
+    assert found == []
