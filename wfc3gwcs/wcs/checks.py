@@ -132,11 +132,13 @@ def open_complete(path_or_hdulist) -> tuple[fits.HDUList, bool]:
 
 
 def keyword_number(value, key: str, where: str = "", *, integer: bool = False,
-                   positive: bool = False) -> float | int:
+                   positive: bool = False, within: tuple[float, float] | None = None,
+                   why: str = "") -> float | int:
     """Return a header keyword's value as a finite number, or raise HeaderError naming it.
 
     Text, booleans and non-finite values are refused (astropy would read text as 0 in a
-    WCS); ``integer`` requires a whole number, ``positive`` a value > 0.
+    WCS); ``integer`` requires a whole number, ``positive`` a value > 0, ``within = (lo,
+    hi)`` one with ``lo <= value <= hi`` (``why``, if given, says why in the message).
     """
     ok = not isinstance(value, bool) and isinstance(value, (int, float, np.number))
     if ok:
@@ -145,10 +147,15 @@ def keyword_number(value, key: str, where: str = "", *, integer: bool = False,
         ok = float(value) == int(value)
     if ok and positive:
         ok = float(value) > 0
+    if ok and within is not None:
+        ok = within[0] <= float(value) <= within[1]
     if not ok:
         need = ("a positive " if positive else "a finite ") + ("integer" if integer
                                                               else "number")
-        raise HeaderError(f"{where}: {key} = {value!r}; needs {need}")
+        if within is not None:
+            need += f" within {within[0]} <= {key} <= {within[1]}"
+        raise HeaderError(f"{where}: {key} = {value!r}; needs {need}"
+                          + (f" ({why})" if why else ""))
     return int(value) if integer else float(value)
 
 

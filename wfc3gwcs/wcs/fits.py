@@ -273,11 +273,8 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
     check_wcs_keywords(header, where)  # after astropy's own warnings were shown
     vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
-                              "VAFACTOR", where, positive=True)
-    lo, hi = VAFACTOR_RANGE
-    if not lo <= vafactor <= hi:
-        raise HeaderError(f"{where}: VAFACTOR = {vafactor!r}; a velocity-aberration factor"
-                          f" is within {lo} <= VAFACTOR <= {hi} (|v| / c < 1.4e-4 for HST)")
+                              "VAFACTOR", where, within=VAFACTOR_RANGE,
+                              why="a velocity-aberration factor; |v| / c < 1.4e-4 for HST")
     orientat = header.get("ORIENTAT")
     return ChipHeader(
         ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
