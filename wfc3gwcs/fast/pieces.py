@@ -13,7 +13,7 @@ import numpy as np
 from astropy.modeling.models import Polynomial2D
 
 from ..conventions import POLY_CENTRE, POLY_NORM
-from ..models.lithographic import masked_points, split_mask
+from ..models.lithographic import split_points
 from . import kernels
 from .kernels import NO_BOX, NO_S, NO_T
 
@@ -205,8 +205,8 @@ def flat_points(a, b) -> tuple[np.ndarray, np.ndarray, tuple[int, ...], np.ndarr
     input is masked) and the masked points are NaN in copies of the data, so that a kernel
     never evaluates them; :func:`shaped_pair` puts the mask back on the outputs.
     """
-    mask = masked_points(a, b)
-    a, b, shape = flat_pair(split_mask(a)[0], split_mask(b)[0])
+    a, b, mask = split_points(a, b)
+    a, b, shape = flat_pair(a, b)
     if mask is not None:
         mask = mask.reshape(-1)
         a, b = np.where(mask, np.nan, a), np.where(mask, np.nan, b)

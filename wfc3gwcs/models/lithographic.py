@@ -64,17 +64,18 @@ def split_mask(a) -> tuple[Any, np.ndarray | None]:
     return a, None
 
 
-def masked_points(*arrays) -> np.ndarray | None:
-    """The broadcast mask of the masked arrays (numpy or astropy ``Masked``) among
-    ``arrays``, or None if none is."""
-    masks = [m for m in (split_mask(a)[1] for a in arrays) if m is not None]
+def split_points(a, b) -> tuple:
+    """``(a, b, mask)``: the plain data of two inputs that may be masked (numpy or astropy
+    ``Masked``) and their broadcast mask (None if neither is), each input split once."""
+    (a, ma), (b, mb) = split_mask(a), split_mask(b)
+    masks = [m for m in (ma, mb) if m is not None]
     if not masks:
-        return None
-    shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
-    out = np.zeros(shape, dtype=bool)
+        return a, b, None
+    shape = np.broadcast_shapes(np.shape(a), np.shape(b))
+    mask = np.zeros(shape, dtype=bool)
     for m in masks:
-        out |= np.broadcast_to(m, shape)
-    return out
+        mask |= np.broadcast_to(m, shape)
+    return a, b, mask
 
 
 def unmask(a, b, inside: tuple[float, float]):
@@ -82,8 +83,7 @@ def unmask(a, b, inside: tuple[float, float]):
     input is masked) and the plain data with those points replaced by ``inside`` (a point
     of the model's domain), so that they are neither refused nor evaluated for real; put
     the mask back on the outputs with :func:`remask`."""
-    mask = masked_points(a, b)
-    a, b = split_mask(a)[0], split_mask(b)[0]
+    a, b, mask = split_points(a, b)
     if mask is not None:
         a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
         a, b = np.where(mask, inside[0], a), np.where(mask, inside[1], b)
