@@ -137,7 +137,7 @@ _inline = njit(inline="always", error_model="numpy")
 #: Helpers of the scalar paths (grid lookups, the general sky formulas, the iterative
 #: inverses): compiled once, apart, and shared by every kernel calling them, instead of
 #: being typed and lowered again at each call site (numba's cost is ~2 ms a statement:
-#: the forward and the inverse together compiled in 7.6 s instead of 8.9 s; issue 13).
+#: the forward and the inverse together compile in 7.8-7.9 s instead of 8.9 s; issue 13).
 #: No Python wrappers: only kernels call them.
 _apart = njit(error_model="numpy", fastmath=_FMA,  # type: ignore[call-overload]
               no_cpython_wrapper=True, no_cfunc_wrapper=True)  # (options numba's stubs omit)
