@@ -1156,16 +1156,17 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         # zone (so the preimage is in that zone) and the preimage in the cell of (u, v):
         # a fixed-point and a Newton step in that cell (see table_curvature); the cell is
         # reused while points start inside it (grids). The rest: the per-point path below.
-        nslow = 0
+        if not use_table:
+            # the polynomial's solution; NaN where its Newton step was not accepted (an
+            # element loop, not ``xt[:m] = u0[:m]``: numba's slice assignment brings a
+            # shape-mismatch error whose message formatting took 2 s to compile, issue 13)
+            for k in range(m):
+                xt[k] = u0[k] if NEWTON_CURVATURE * s2[k] < tol else math.nan
+                yt[k] = v0[k]
         k = 0
-        while k < m:
+        while use_table and k < m:
             u, v = u0[k], v0[k]
             done = NEWTON_CURVATURE * s2[k] < tol
-            if not use_table:
-                slow[k] = not done
-                nslow += not done
-                k += 1
-                continue
             if not done:  # the per-point path (flagged by the pass after the loop)
                 xt[k] = math.nan
                 k += 1
@@ -1208,18 +1209,12 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 xt[j] = x if ok else math.nan
                 yt[j] = y
             k = e
-        if use_table:
-            # every point's xt is written above, NaN where the per-point path takes over
-            for k in range(m):
-                b = xt[k] != xt[k]
-                slow[k] = b
-                nslow += b
-        if not use_table:
-            # an element loop, not ``xt[:m] = u0[:m]``: numba's slice assignment brings a
-            # shape-mismatch error whose message formatting took 2 s to compile (issue 13)
-            for k in range(m):
-                xt[k] = u0[k]
-                yt[k] = v0[k]
+        # every point's xt is written above, NaN where the per-point path takes over
+        nslow = 0
+        for k in range(m):
+            b = xt[k] != xt[k]
+            slow[k] = b
+            nslow += b
         nfill = 0
         for k in range(m):
             u, v = xt[k], yt[k]
