@@ -251,6 +251,68 @@ def test_branch_free_inverse_passes_take_the_points_away_from_lines(filter, chip
     assert np.max(np.hypot(out_x - x, out_y - y)[done]) < 1e-6
 
 
+def _pending_and_outputs(w, x, y):
+    """Run the branch-free inverse kernel on the sky positions of (x, y): its outputs,
+    the indices it leaves to the per-point kernel, and that kernel's outputs for all."""
+    from wfc3gwcs.fast.pieces import EDGE_SLACK, ZONE_SLACK
+
+    plan = w._fast_plan()
+    q, p, tol, max_iter, tinv, s = plan.inverse()
+    g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
+    ra, dec = w(x, y)
+    head = (q, p, g, tx, ty, use_table, reach, curv, tinv, s, kernels.NO_BOX,
+            kernels.INVERSE_SKY, ra, dec)
+    tail = (np.nan, tol, max_iter, ZONE_SLACK, EDGE_SLACK)
+    out_x, out_y = np.empty_like(ra), np.empty_like(dec)
+    pending = np.empty(kernels.PENDING, dtype=np.int64)
+    kernels._ready(kernels.inverse)
+    kernels._ready(kernels.inverse_points)
+    start, left = 0, []
+    while start < ra.size:
+        _, npend, start = kernels.inverse(*head, out_x, out_y, *tail, pending, start)
+        left += pending[:npend].tolist()
+    slow_x, slow_y = np.empty_like(ra), np.empty_like(dec)
+    kernels.inverse_points(*head, np.arange(ra.size), slow_x, slow_y, *tail)
+    return out_x, out_y, np.array(left, dtype=int), slow_x, slow_y, reach
+
+
+@pytest.mark.parametrize("chip", [1, 2])
+def test_points_within_reach_of_a_line_their_zone_owns_stay_in_the_fast_passes(chip, rng):
+    """Within ``reach`` of a line, a table-corrected position (u, v) on the side of the
+    zone that owns the line (right of an x line, below the y line) is solved in its cell
+    by the branch-free passes: the per-point kernel tries that zone first and finds the
+    same preimage. On the other side every point is left to the per-point kernel (the
+    owner's preimage, if any, wins). Both give the per-point kernel's numbers."""
+    from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+
+    w = example_wcs("F606W", chip)
+    table = wfc3gwcs.distortion_model("F606W", chip).table
+    # detector points whose corrected positions fall on both sides of every line
+    xl = np.repeat(np.array(X_LINES) - 0.5, 300) + rng.uniform(-0.3, 0.3, 300 * len(X_LINES))
+    yl = rng.uniform(200.0, 1800.0, xl.size)
+    xh = rng.uniform(100.0, 4000.0, 600)
+    yh = Y_LINE[chip] - 0.5 + rng.uniform(-0.3, 0.3, xh.size)
+    x, y = np.concatenate([xl, xh]), np.concatenate([yl, yh])
+    dxt, dyt = table(x + 0.5, y + 0.5)
+    u, v = x + 0.5 + dxt, y + 0.5 + dyt  # paper
+    out_x, out_y, left, slow_x, slow_y, reach = _pending_and_outputs(w, x, y)
+    # signed distance of (u, v) to its nearest line, > 0 on the owner's side
+    lines = np.array(X_LINES)
+    to_x = u - lines[np.argmin(np.abs(u[:, None] - lines), axis=1)]
+    du = np.where(np.arange(x.size) < xl.size, to_x, Y_LINE[chip] - v)
+    pending = np.zeros(x.size, dtype=bool)
+    pending[left] = True
+    owner = (du > 1e-6) & (du < reach)
+    other = (du < 0) & (du > -reach)
+    assert owner.sum() > 500 and other.sum() > 500
+    assert pending[other].all()
+    assert pending[owner].mean() < 0.05  # (a preimage across a node or the line: per point)
+    fast = ~pending
+    assert np.abs(out_x - slow_x)[fast].max() < 1e-9
+    assert np.abs(out_y - slow_y)[fast].max() < 1e-9
+    # (not always (x, y) itself: in an overlap of two zones the owner's preimage wins)
+
+
 @njit
 def _seed_at(q, p, xc, yc, out_u, out_v):
     for i in range(xc.size):

@@ -481,8 +481,9 @@ def _extent(gf, gi, ax, z, i0):
 
 @_apart
 def _cell_range(gf, gi, ax, z, i0):
-    """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (in
-    the forward, which never extends a zone). Branch-free."""
+    """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (the
+    points :func:`_own_cell` gives this cell: the cell never extended beyond its zone).
+    Branch-free."""
     lo, hi = _extent(gf, gi, ax, z, i0)
     return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
 
@@ -1089,10 +1090,10 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     points: branch-free passes (vectorised by the compiler) for the sky near the tangent
     point, the affine maps and the polynomial inverse; the table inverse point by point in
     the cell of the table-corrected position; a branch-free output pass. The few points
-    that need more (far from the tangent point, the iterative polynomial path, a line
-    within reach, a preimage outside the starting cell) are left to
-    :func:`_inverse_points`: their indices go into ``pending``, their outputs are not
-    written.
+    that need more (far from the tangent point, the iterative polynomial path, within
+    reach of a line their zone does not own, a preimage outside the starting cell) are
+    left to :func:`_inverse_points`: their indices go into ``pending``, their outputs are
+    not written.
 
     Starts at point ``start`` (a chunk boundary) and stops before a chunk whose points
     might overflow ``pending`` (of at least CHUNK places). Returns ``(bad, npending,
@@ -1104,18 +1105,19 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     b0, b1, b2, b3 = lim
     n = a_in.size
     zero4 = (0.0, 0.0, 0.0, 0.0)
-    # the cell of the table pass (empty, like _cell_nodes) and where a start point may
-    # reuse it
+    upx, upy = ax[15] != 0, ay[15] != 0
+    # the cell of the table pass (empty, like _cell_nodes), the points it owns (none yet;
+    # :func:`_cell_range`) and those of them that may start in it
     tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
+    rx_lo, rx_hi, ry_lo, ry_hi = 1.0, 0.0, 1.0, 0.0
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
     c = min(CHUNK, n)
     xc = _floats(c)
     yc = _floats(c)
     u0 = _floats(c)
     v0 = _floats(c)
-    s2 = _floats(c)
-    xt = _floats(c)
-    yt = _floats(c)
+    # the table-corrected positions replace the polynomial's inputs, no longer needed
+    xt, yt = xc, yc
     slow = _flags(c)
     keep = _flags(c)
     bad = 0
@@ -1145,56 +1147,55 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         # branch-free, step by step over the chunk (each step's points are independent,
         # so they pipeline): the two affine maps, then the polynomial inverse -- the seed
         # and one Newton step; exact to ``tol`` where ``NEWTON_CURVATURE * step**2 <
-        # tol``, else the per-point path below
+        # tol``, else NaN: the per-point path below
         for k in range(m):
             xc[k], yc[k] = _affine_inverses(q, xc[k], yc[k])
         for k in range(m):
             u0[k], v0[k] = _poly_seed(q, p, xc[k], yc[k])
         for k in range(m):
-            u0[k], v0[k], s2[k] = _poly_newton(p, u0[k], v0[k], xc[k], yc[k])
-        # the table inverse where (u, v) is farther than ``reach`` from the lines of its
-        # zone (so the preimage is in that zone) and the preimage in the cell of (u, v):
-        # a fixed-point and a Newton step in that cell (see table_curvature); the cell is
-        # reused while points start inside it (grids). The rest: the per-point path below.
+            u, v, s2 = _poly_newton(p, u0[k], v0[k], xc[k], yc[k])
+            u0[k] = u if NEWTON_CURVATURE * s2 < tol else math.nan
+            v0[k] = v
+        # the table inverse where (u, v) is farther than ``reach`` from the lines its zone
+        # does not own (so the preimage is in that zone or, across a line the zone owns,
+        # is not taken from it first: see _inverse_point) and the preimage in the cell of
+        # (u, v): a fixed-point and a Newton step in that cell (see table_curvature); the
+        # cell is reused while points start inside it (grids). The rest, NaN in ``xt``:
+        # the per-point path below.
         if not use_table:
-            # the polynomial's solution; NaN where its Newton step was not accepted (an
-            # element loop, not ``xt[:m] = u0[:m]``: numba's slice assignment brings a
-            # shape-mismatch error whose message formatting took 2 s to compile, issue 13)
+            # the polynomial's solution (an element loop, not ``xt[:m] = u0[:m]``: numba's
+            # slice assignment brings a shape-mismatch error whose message formatting
+            # took 2 s to compile, issue 13)
             for k in range(m):
-                xt[k] = u0[k] if NEWTON_CURVATURE * s2[k] < tol else math.nan
+                xt[k] = u0[k]
                 yt[k] = v0[k]
         k = 0
         while use_table and k < m:
-            u, v = u0[k], v0[k]
-            done = NEWTON_CURVATURE * s2[k] < tol
-            if not done:  # the per-point path (flagged by the pass after the loop)
-                xt[k] = math.nan
-                k += 1
-                continue
+            u, v = u0[k], v0[k]  # NaN: the polynomial's per-point path
             if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
-                sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
-                ok = abs(u) < 1e15 and abs(v) < 1e15
-                if ok:
+                if (not (u >= rx_lo and u < rx_hi and v >= ry_lo and v < ry_hi)
+                        and abs(u) < 1e15 and abs(v) < 1e15):  # another cell's: load it
                     zx, i0 = _own_cell(gf, gi, ax, u)
                     zy, j0 = _own_cell(gf, gi, ay, v)
                     tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
-                    # where a start point may use the cell: inside it, beyond reach
-                    sx_lo = max(tcell[0], gf[ax[8] + zx] + reach)
-                    sx_hi = min(tcell[1], gf[ax[8] + zx + 1] - reach)
-                    sy_lo = max(tcell[2], gf[ay[8] + zy] + reach)
-                    sy_hi = min(tcell[3], gf[ay[8] + zy + 1] - reach)
-                    ok = u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi
-                if not ok:
-                    sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
-                    xt[k] = math.nan
+                    rx_lo, rx_hi = _cell_range(gf, gi, ax, zx, i0)
+                    ry_lo, ry_hi = _cell_range(gf, gi, ay, zy, j0)
+                    # within reach of a line the zone does not own, a preimage might be
+                    # in the zone owning it, which the per-point path tries first
+                    sx_lo = max(rx_lo, gf[ax[8] + zx] + (0.0 if upx else reach))
+                    sx_hi = min(rx_hi, gf[ax[8] + zx + 1] - (reach if upx else 0.0))
+                    sy_lo = max(ry_lo, gf[ay[8] + zy] + (0.0 if upy else reach))
+                    sy_hi = min(ry_hi, gf[ay[8] + zy + 1] - (reach if upy else 0.0))
+                if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
+                    xt[k] = math.nan  # (the cell is kept: the next point may use it)
                     k += 1
                     continue
-            # the run of points from k that start in this cell (on a grid, tens)
+            # the run of points from k that start in this cell (on a grid, ~100)
             e = k + 1
-            while (e < m and NEWTON_CURVATURE * s2[e] < tol and u0[e] > sx_lo
-                   and u0[e] < sx_hi and v0[e] > sy_lo and v0[e] < sy_hi):
+            while (e < m and u0[e] > sx_lo and u0[e] < sx_hi and v0[e] > sy_lo
+                   and v0[e] < sy_hi):
                 e += 1
-            c0, c1, c2, c3 = tcell[0], tcell[1], tcell[2], tcell[3]
+            c0, c1, c2, c3 = rx_lo, rx_hi, ry_lo, ry_hi
             for j in range(k, e):  # branch-free, the cell fixed: vectorised
                 uj, vj = u0[j], v0[j]
                 # a fixed-point step (|grad T| ~ 1e-3: to ~1e-4 px), then Newton
@@ -1202,8 +1203,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 dx, dy = _newton_step(tcell, x, y, uj, vj)
                 x -= dx
                 y -= dy
+                # accepted: converged, and the preimage's own cell is this one
                 ok = (((curv * (dx * dx + dy * dy) < tol) | ((abs(dx) < tol) & (abs(dy) < tol)))
-                      & (x > c0) & (x < c1) & (y > c2) & (y < c3))
+                      & (x >= c0) & (x < c1) & (y >= c2) & (y < c3))
                 # not accepted: NaN, flagged in the pass below (a flag stored here, one
                 # byte a point, cost ~2 ns a point: the loop vectorised worse)
                 xt[j] = x if ok else math.nan
