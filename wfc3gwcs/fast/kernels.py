@@ -479,13 +479,19 @@ def _extent(gf, gi, ax, z, i0):
     return lo, hi
 
 
+@_inline
+def _in_zone(gf, ax, z, lo, hi):
+    """``[lo, hi)`` clipped to zone ``z`` (half-open, the rule at lines applied)."""
+    return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
+
+
 @_apart
 def _cell_range(gf, gi, ax, z, i0):
     """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (the
     points :func:`_own_cell` gives this cell: the cell never extended beyond its zone).
     Branch-free."""
     lo, hi = _extent(gf, gi, ax, z, i0)
-    return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
+    return _in_zone(gf, ax, z, lo, hi)
 
 
 @_apart
@@ -1106,8 +1112,8 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     n = a_in.size
     zero4 = (0.0, 0.0, 0.0, 0.0)
     upx, upy = ax[15] != 0, ay[15] != 0
-    # the cell of the table pass (empty, like _cell_nodes), the points it owns (none yet;
-    # :func:`_cell_range`) and those of them that may start in it
+    # the cell of the table pass (empty, like _cell_nodes), the points it owns
+    # (:func:`_cell_range`) and those of them that may start in it: none yet
     tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
     rx_lo, rx_hi, ry_lo, ry_hi = 1.0, 0.0, 1.0, 0.0
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
@@ -1173,13 +1179,12 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         while use_table and k < m:
             u, v = u0[k], v0[k]  # NaN: the polynomial's per-point path
             if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
-                if (not (u >= rx_lo and u < rx_hi and v >= ry_lo and v < ry_hi)
-                        and abs(u) < 1e15 and abs(v) < 1e15):  # another cell's: load it
+                if abs(u) < 1e15 and abs(v) < 1e15:  # (else NaN or far off any chip)
                     zx, i0 = _own_cell(gf, gi, ax, u)
                     zy, j0 = _own_cell(gf, gi, ay, v)
                     tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
-                    rx_lo, rx_hi = _cell_range(gf, gi, ax, zx, i0)
-                    ry_lo, ry_hi = _cell_range(gf, gi, ay, zy, j0)
+                    rx_lo, rx_hi = _in_zone(gf, ax, zx, tcell[0], tcell[1])  # _cell_range
+                    ry_lo, ry_hi = _in_zone(gf, ay, zy, tcell[2], tcell[3])
                     # within reach of a line the zone does not own, a preimage might be
                     # in the zone owning it, which the per-point path tries first
                     sx_lo = max(rx_lo, gf[ax[8] + zx] + (0.0 if upx else reach))
@@ -1187,7 +1192,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     sy_lo = max(ry_lo, gf[ay[8] + zy] + (0.0 if upy else reach))
                     sy_hi = min(ry_hi, gf[ay[8] + zy + 1] - (reach if upy else 0.0))
                 if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
-                    xt[k] = math.nan  # (the cell is kept: the next point may use it)
+                    xt[k] = math.nan
                     k += 1
                     continue
             # the run of points from k that start in this cell (on a grid, ~100)
