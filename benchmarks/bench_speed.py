@@ -1,7 +1,9 @@
 """Speed and memory of the fast path against astropy.wcs and plain gwcs, in one run.
 
 Run by hand: ``python benchmarks/bench_speed.py [--repeat N]``. Every row is timed in this
-run on this machine, best of ``--repeat``; ratios are against the anchors named in the row.
+run on this machine, best of ``--repeat`` (one-point rows: the lowest of 5 means over
+0.2 s); ratios are against the anchors named in the row, and each ratio's two sides are
+timed in turn, round after round, so that both see the same load.
 The bundled solution is the released one, with its real look-up tables. Also printed: the
 load average (before and after), ``import wfc3gwcs`` and the first use in a fresh process
 with an empty compile cache (``NUMBA_CACHE_DIR`` a new empty folder), each measured in a
@@ -25,7 +27,6 @@ import platform
 import subprocess
 import sys
 import tempfile
-import time
 import tracemalloc
 
 import numpy as np
@@ -34,22 +35,12 @@ from astropy.modeling import CompoundModel
 from astropy.wcs import WCS as FitsWCS
 from astropy.wcs import DistortionLookupTable
 from gwcs import WCS
-from timing import best_of
+from timing import best_of, best_of_each, per_call_each
 
 import wfc3gwcs
 from wfc3gwcs.examples import full_chip_grid
 from wfc3gwcs.fast import FusedChain, unfuse
 from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
-
-
-def per_call(func, seconds: float = 1.0) -> float:
-    """Mean seconds per call of ``func`` over about ``seconds``."""
-    func()
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        func()
-        n += 1
-    return (time.perf_counter() - t0) / n
 
 
 def peak_extra_bytes(func) -> int:
@@ -152,9 +143,11 @@ def main() -> None:
     floor = best_of(lambda: (np.multiply(x, 1.0, out=out1), np.multiply(y, 1.0, out=out2)), r)
     rows.append(("memory floor: read 2 + write 2 float64 arrays", floor, ""))
 
-    t_fits = best_of(lambda: fw.all_pix2world(x, y, 0), r)
-    t_fast = best_of(lambda: fast(x, y), r)
     ra, dec = fast(x, y)
+    # the anchor, our forward and our inverse in turn (each ratio's two sides in one round)
+    t_fits, t_fast, t_inv = best_of_each([lambda: fw.all_pix2world(x, y, 0),
+                                          lambda: fast(x, y),
+                                          lambda: fast.invert(ra, dec)], r)
     ra_p, dec_p = plain(x[::16, ::16], y[::16, ::16])
     dev = np.nanmax(np.hypot((ra[::16, ::16] - ra_p) * np.cos(np.radians(dec_p)),
                              dec[::16, ::16] - dec_p)) * 3.6e6 / 39.773
@@ -167,13 +160,12 @@ def main() -> None:
          f" gwcs; max |fast - plain| = {dev:.1e} px"),
     ]
 
-    t_inv = best_of(lambda: fast.invert(ra, dec), r)
     xi, yi = fast.invert(ra, dec)
     err = max(np.nanmax(np.abs(xi - x)), np.nanmax(np.abs(yi - y)))
     m = 1_000_000
     ra1, dec1 = ra.ravel()[:: n // m][:m], dec.ravel()[:: n // m][:m]
-    t_fits_inv = best_of(lambda: fw.all_world2pix(ra1, dec1, 0), r)
-    t_fast_inv_1m = best_of(lambda: fast.invert(ra1, dec1), r)
+    t_fits_inv, t_fast_inv_1m = best_of_each([lambda: fw.all_world2pix(ra1, dec1, 0),
+                                              lambda: fast.invert(ra1, dec1)], r)
     rows += [
         ("astropy.wcs all_world2pix, 1e6 points", t_fits_inv, ""),
         ("FastWCS invert, 1e6 points", t_fast_inv_1m,
@@ -183,15 +175,16 @@ def main() -> None:
     ]
 
     r0, d0 = (float(v) for v in fast(100.0, 200.0))
-    c_fits = per_call(lambda: fw.all_pix2world(100.0, 200.0, 0))
-    c_fits_inv = per_call(lambda: fw.all_world2pix(r0, d0, 0))
-    c_fast = per_call(lambda: fast(100.0, 200.0))
-    c_fast_inv = per_call(lambda: fast.invert(r0, d0))
     sky = fast.pixel_to_world(100.0, 200.0)
-    c_p2w_fits = per_call(lambda: fw.pixel_to_world(100.0, 200.0))
-    c_p2w = per_call(lambda: fast.pixel_to_world(100.0, 200.0))
-    c_w2p_fits = per_call(lambda: fw.world_to_pixel(sky))
-    c_w2p = per_call(lambda: fast.world_to_pixel(sky))
+    # each pair in turn: the lowest of 5 means over 0.2 s
+    c_fits, c_fast = per_call_each([lambda: fw.all_pix2world(100.0, 200.0, 0),
+                                    lambda: fast(100.0, 200.0)])
+    c_fits_inv, c_fast_inv = per_call_each([lambda: fw.all_world2pix(r0, d0, 0),
+                                            lambda: fast.invert(r0, d0)])
+    c_p2w_fits, c_p2w = per_call_each([lambda: fw.pixel_to_world(100.0, 200.0),
+                                       lambda: fast.pixel_to_world(100.0, 200.0)])
+    c_w2p_fits, c_w2p = per_call_each([lambda: fw.world_to_pixel(sky),
+                                       lambda: fast.world_to_pixel(sky)])
     rows += [
         ("one point: astropy.wcs all_pix2world", c_fits, ""),
         ("one point: FastWCS wcs(x, y)", c_fast, f"{c_fast / c_fits:.2f}x astropy.wcs"),
