@@ -313,6 +313,32 @@ def test_points_within_reach_of_a_line_their_zone_owns_stay_in_the_fast_passes(c
     # (not always (x, y) itself: in an overlap of two zones the owner's preimage wins)
 
 
+def _shifted_zone_solution(shift):
+    """F606W chip 1 with a table that is ``shift`` px in x on the zone 1373.5 .. 2048.5
+    (paper), 0.2 px in the first column, 0 elsewhere, and 0 in y."""
+    grid = wfc3gwcs.LithographicGrid.for_chip(1)
+    tx = np.zeros(grid.shape)
+    tx[:, 13:19] = shift
+    tx[:, 0] = 0.2
+    return wfc3gwcs.bundled_solution("F606W", 1).replace(
+        table_x=tx, table_y=np.zeros(grid.shape), table_origin="fitted")
+
+
+def test_in_an_overlap_the_owner_wins_also_near_the_line():
+    # The zone right of x = 1373.5 (paper), which owns the line, shifted 0.05 px left: the
+    # corrected positions 0.05 px left of the line have two preimages, the owner's wins
+    # (0.05 px right of them: per point), as right of the line (the branch-free passes).
+    sol = _shifted_zone_solution(-0.05)
+    model = wfc3gwcs.distortion_model("F606W", 1, solution=sol)
+    table = model.table
+    u = 1373.5 + np.concatenate([-np.linspace(0.001, 0.049, 49), np.linspace(0.0, 0.5, 51)])
+    v = np.full(u.size, 500.0)
+    inverse = wfc3gwcs.TableInverse(table, bounds_error=False)
+    x, y = inverse(u, v)
+    np.testing.assert_allclose(x, u + 0.05, atol=1e-9)
+    np.testing.assert_allclose(y, v, atol=1e-9)
+
+
 @njit
 def _seed_at(q, p, xc, yc, out_u, out_v):
     for i in range(xc.size):
