@@ -313,6 +313,31 @@ def test_points_within_reach_of_a_line_their_zone_owns_stay_in_the_fast_passes(c
     # (not always (x, y) itself: in an overlap of two zones the owner's preimage wins)
 
 
+@pytest.mark.parametrize(("filter", "chip"), [("F775W", 1), ("F390W", 2), ("F606W", 1)])
+def test_the_fast_passes_agree_with_the_per_point_kernel_at_lines_and_edges(filter, chip):
+    """Pixels on, and 1e-9 and 0.25 px beside, every line, on the chip's edges and at its
+    corners: every point the branch-free passes solve or fill gets the per-point kernel's
+    answer (near a line a preimage off the chip is not the owner's to take: the per-point
+    kernel then tries the other zone)."""
+    from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+
+    w = example_wcs(filter, chip)
+    beside = np.array([-0.25, -1e-9, 0.0, 1e-9, 0.25])
+    xs = np.concatenate([(np.array(X_LINES)[:, None] - 0.5 + beside).ravel(),
+                         [-0.5, -0.5 + 1e-9, 2000.0, 4095.5 - 1e-9, 4095.5]])
+    ys = np.concatenate([Y_LINE[chip] - 0.5 + beside,
+                         [-0.5, -0.5 + 1e-9, 500.0, 2050.5 - 1e-9, 2050.5]])
+    x, y = (a.ravel() for a in np.meshgrid(xs, ys))
+    out_x, out_y, left, slow_x, slow_y, _ = _pending_and_outputs(w, x, y)
+    fast = np.ones(x.size, dtype=bool)
+    fast[left] = False
+    assert fast.sum() > 50  # (most of the rest: within reach of a line on its far side)
+    np.testing.assert_array_equal(np.isnan(out_x[fast]), np.isnan(slow_x[fast]))
+    ok = fast & np.isfinite(slow_x)
+    assert np.abs(out_x - slow_x)[ok].max() < 1e-9
+    assert np.abs(out_y - slow_y)[ok].max() < 1e-9
+
+
 def _shifted_zone_solution(shift):
     """F606W chip 1 with a table that is ``shift`` px in x on the zone 1373.5 .. 2048.5
     (paper), 0.2 px in the first column, 0 elsewhere, and 0 in y."""

@@ -1117,6 +1117,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
     rx_lo, rx_hi, ry_lo, ry_hi = 1.0, 0.0, 1.0, 0.0
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
+    ac_x_lo, ac_x_hi, ac_y_lo, ac_y_hi = 1.0, 0.0, 1.0, 0.0
     c = min(CHUNK, n)
     xc = _floats(c)
     yc = _floats(c)
@@ -1191,6 +1192,19 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     sx_hi = min(rx_hi, gf[ax[8] + zx + 1] - (reach if upx else 0.0))
                     sy_lo = max(ry_lo, gf[ay[8] + zy] + (0.0 if upy else reach))
                     sy_hi = min(ry_hi, gf[ay[8] + zy + 1] - (reach if upy else 0.0))
+                    # the preimage accepted in the cell's own points; where a start point
+                    # may be within reach of a line (the zone's own), only on the chip:
+                    # the per-point path takes a preimage off the chip from that zone
+                    # only when no other zone is within reach (_inverse_point's _snap)
+                    by_line = (sx_lo < gf[ax[8] + zx] + reach
+                               or sx_hi > gf[ax[8] + zx + 1] - reach
+                               or sy_lo < gf[ay[8] + zy] + reach
+                               or sy_hi > gf[ay[8] + zy + 1] - reach)
+                    ac_x_lo, ac_x_hi = rx_lo, rx_hi
+                    ac_y_lo, ac_y_hi = ry_lo, ry_hi
+                    if by_line:
+                        ac_x_lo, ac_x_hi = max(rx_lo, x_lo), min(rx_hi, x_hi)
+                        ac_y_lo, ac_y_hi = max(ry_lo, y_lo), min(ry_hi, y_hi)
                 if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
                     xt[k] = math.nan
                     k += 1
@@ -1200,7 +1214,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
             while (e < m and u0[e] > sx_lo and u0[e] < sx_hi and v0[e] > sy_lo
                    and v0[e] < sy_hi):
                 e += 1
-            c0, c1, c2, c3 = rx_lo, rx_hi, ry_lo, ry_hi
+            c0, c1, c2, c3 = ac_x_lo, ac_x_hi, ac_y_lo, ac_y_hi
             for j in range(k, e):  # branch-free, the cell fixed: vectorised
                 uj, vj = u0[j], v0[j]
                 # a fixed-point step (|grad T| ~ 1e-3: to ~1e-4 px), then Newton
@@ -1208,7 +1222,8 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 dx, dy = _newton_step(tcell, x, y, uj, vj)
                 x -= dx
                 y -= dy
-                # accepted: converged, and the preimage's own cell is this one
+                # accepted: converged, and the preimage's own cell is this one (on the
+                # chip, near a line)
                 ok = (((curv * (dx * dx + dy * dy) < tol) | ((abs(dx) < tol) & (abs(dy) < tol)))
                       & (x >= c0) & (x < c1) & (y >= c2) & (y < c3))
                 # not accepted: NaN, flagged in the pass below (a flag stored here, one
