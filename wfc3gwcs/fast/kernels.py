@@ -1112,10 +1112,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     n = a_in.size
     zero4 = (0.0, 0.0, 0.0, 0.0)
     upx, upy = ax[15] != 0, ay[15] != 0
-    # the cell of the table pass (empty, like _cell_nodes), the points it owns
-    # (:func:`_cell_range`) and those of them that may start in it: none yet
+    # the cell of the table pass (empty, like _cell_nodes), the points that may start in
+    # it and where their preimages are accepted: none yet
     tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
-    rx_lo, rx_hi, ry_lo, ry_hi = 1.0, 0.0, 1.0, 0.0
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
     ac_x_lo, ac_x_hi, ac_y_lo, ac_y_hi = 1.0, 0.0, 1.0, 0.0
     c = min(CHUNK, n)
@@ -1184,22 +1183,23 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     zx, i0 = _own_cell(gf, gi, ax, u)
                     zy, j0 = _own_cell(gf, gi, ay, v)
                     tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
-                    rx_lo, rx_hi = _in_zone(gf, ax, zx, tcell[0], tcell[1])  # _cell_range
+                    # the points the cell owns (_cell_range) and its zone's lines
+                    rx_lo, rx_hi = _in_zone(gf, ax, zx, tcell[0], tcell[1])
                     ry_lo, ry_hi = _in_zone(gf, ay, zy, tcell[2], tcell[3])
+                    lx0, lx1 = gf[ax[8] + zx], gf[ax[8] + zx + 1]
+                    ly0, ly1 = gf[ay[8] + zy], gf[ay[8] + zy + 1]
                     # within reach of a line the zone does not own, a preimage might be
                     # in the zone owning it, which the per-point path tries first
-                    sx_lo = max(rx_lo, gf[ax[8] + zx] + (0.0 if upx else reach))
-                    sx_hi = min(rx_hi, gf[ax[8] + zx + 1] - (reach if upx else 0.0))
-                    sy_lo = max(ry_lo, gf[ay[8] + zy] + (0.0 if upy else reach))
-                    sy_hi = min(ry_hi, gf[ay[8] + zy + 1] - (reach if upy else 0.0))
+                    sx_lo = max(rx_lo, lx0 + (0.0 if upx else reach))
+                    sx_hi = min(rx_hi, lx1 - (reach if upx else 0.0))
+                    sy_lo = max(ry_lo, ly0 + (0.0 if upy else reach))
+                    sy_hi = min(ry_hi, ly1 - (reach if upy else 0.0))
                     # the preimage accepted in the cell's own points; where a start point
                     # may be within reach of a line (the zone's own), only on the chip:
                     # the per-point path takes a preimage off the chip from that zone
                     # only when no other zone is within reach (_inverse_point's _snap)
-                    by_line = (sx_lo < gf[ax[8] + zx] + reach
-                               or sx_hi > gf[ax[8] + zx + 1] - reach
-                               or sy_lo < gf[ay[8] + zy] + reach
-                               or sy_hi > gf[ay[8] + zy + 1] - reach)
+                    by_line = (sx_lo < lx0 + reach or sx_hi > lx1 - reach
+                               or sy_lo < ly0 + reach or sy_hi > ly1 - reach)
                     ac_x_lo, ac_x_hi = rx_lo, rx_hi
                     ac_y_lo, ac_y_hi = ry_lo, ry_hi
                     if by_line:
