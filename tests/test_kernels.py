@@ -213,44 +213,6 @@ def test_a_native_pole_longitude_other_than_180_deg_matches_gwcs(rng):
     assert np.max(np.abs(xi - x)) < 1e-8 and np.max(np.abs(yi - y)) < 1e-8
 
 
-@pytest.mark.parametrize(("filter", "chip"), [("F606W", 1), ("F225W", 2), ("F850LP", 2)])
-def test_branch_free_inverse_passes_take_the_points_away_from_lines(filter, chip):
-    """The seed, the one Newton step of the polynomial and the table's cell step accept
-    the points farther than 2 px from a line (from the sky, the series): at most 0.1% are
-    left to the per-point kernel (measured: 0 for these chip 2 solutions; 189 of 680064 for
-    F606W chip 1, where the table is steep enough that its cell step's error bound is not
-    met). The per-point kernel would give the same numbers, slowly, so only this count
-    shows the fast passes at work."""
-    from wfc3gwcs.fast.pieces import EDGE_SLACK, ZONE_SLACK
-    from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
-
-    w = example_wcs(filter, chip)
-    plan = w._fast_plan()
-    q, p, tol, max_iter, tinv, s = plan.inverse()
-    g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
-    assert use_table
-    y, x = np.mgrid[3.0:2048.0:3.7, 3.0:4093.0:3.3]
-    paper_x, paper_y = x + 0.5, y + 0.5
-    far = (np.min(np.abs(paper_x[..., None] - np.array(X_LINES)), axis=-1) > 2.0) & (
-        np.abs(paper_y - Y_LINE[chip]) > 2.0)
-    x, y = x[far], y[far]
-    ra, dec = w(x, y)
-    out_x, out_y = np.empty_like(ra), np.empty_like(dec)
-    pending = np.empty(kernels.PENDING, dtype=np.int64)
-    kernels._ready(kernels.inverse)
-    start, left = 0, []
-    while start < ra.size:
-        _, npend, start = kernels.inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s,
-                                          kernels.NO_BOX, kernels.INVERSE_SKY, ra, dec,
-                                          out_x, out_y, np.nan, tol, max_iter, ZONE_SLACK,
-                                          EDGE_SLACK, pending, start)
-        left += pending[:npend].tolist()
-    assert len(left) <= 1e-3 * ra.size
-    done = np.ones(ra.size, dtype=bool)
-    done[left] = False
-    assert np.max(np.hypot(out_x - x, out_y - y)[done]) < 1e-6
-
-
 def _pending_and_outputs(w, x, y):
     """Run the branch-free inverse kernel on the sky positions of (x, y): its outputs,
     the indices it leaves to the per-point kernel, and that kernel's outputs for all."""
@@ -274,6 +236,30 @@ def _pending_and_outputs(w, x, y):
     slow_x, slow_y = np.empty_like(ra), np.empty_like(dec)
     kernels.inverse_points(*head, np.arange(ra.size), slow_x, slow_y, *tail)
     return out_x, out_y, np.array(left, dtype=int), slow_x, slow_y, reach
+
+
+@pytest.mark.parametrize(("filter", "chip"), [("F606W", 1), ("F225W", 2), ("F850LP", 2)])
+def test_branch_free_inverse_passes_take_the_points_away_from_lines(filter, chip):
+    """The seed, the one Newton step of the polynomial and the table's cell step accept
+    the points farther than 2 px from a line (from the sky, the series): at most 0.1% are
+    left to the per-point kernel (measured: 0 for these chip 2 solutions; 189 of 680064 for
+    F606W chip 1, where the table is steep enough that its cell step's error bound is not
+    met). The per-point kernel would give the same numbers, slowly, so only this count
+    shows the fast passes at work."""
+    from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
+
+    w = example_wcs(filter, chip)
+    assert w._fast_plan().dist.table_arrays()[3]  # use_table
+    y, x = np.mgrid[3.0:2048.0:3.7, 3.0:4093.0:3.3]
+    paper_x, paper_y = x + 0.5, y + 0.5
+    far = (np.min(np.abs(paper_x[..., None] - np.array(X_LINES)), axis=-1) > 2.0) & (
+        np.abs(paper_y - Y_LINE[chip]) > 2.0)
+    x, y = x[far], y[far]
+    out_x, out_y, left, _, _, _ = _pending_and_outputs(w, x, y)
+    assert len(left) <= 1e-3 * x.size
+    done = np.ones(x.size, dtype=bool)
+    done[left] = False
+    assert np.max(np.hypot(out_x - x, out_y - y)[done]) < 1e-6
 
 
 @pytest.mark.parametrize("chip", [1, 2])
