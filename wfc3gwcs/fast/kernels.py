@@ -143,6 +143,14 @@ _apart = njit(error_model="numpy", fastmath=_FMA,  # type: ignore[call-overload]
               no_cpython_wrapper=True, no_cfunc_wrapper=True)  # (options numba's stubs omit)
 
 
+#: An array index the compiler knows is not negative (``a[_index(i)]``). numba wraps a
+#: negative signed index (``a[-1]`` is the last element): a test and a fix-up at every
+#: access, which turns a loop's loads and stores into scalar ones unless the index runs
+#: from 0 (``range(m)``). The inverse's table pass, indexed from the start of a run of
+#: points, took 1.8 ns a point more on the full chip with signed indices (issue 13).
+_index = np.uint64
+
+
 #: Bytes left unused after each of a kernel's chunk buffers. Buffers allocated one after
 #: the other sit next to each other in memory, and then the vectorised passes reading one
 #: and writing another often ran their scalar fallback instead (measured: the inverse 1.5x
@@ -1211,11 +1219,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     continue
             # the run of points from k that start in this cell (on a grid, ~100)
             e = k + 1
-            while (e < m and u0[e] > sx_lo and u0[e] < sx_hi and v0[e] > sy_lo
-                   and v0[e] < sy_hi):
+            while (e < m and u0[_index(e)] > sx_lo and u0[_index(e)] < sx_hi
+                   and v0[_index(e)] > sy_lo and v0[_index(e)] < sy_hi):
                 e += 1
             c0, c1, c2, c3 = ac_x_lo, ac_x_hi, ac_y_lo, ac_y_hi
-            for j in range(k, e):  # branch-free, the cell fixed: vectorised
+            for j in range(_index(k), _index(e)):  # branch-free, the cell fixed: vectorised
                 uj, vj = u0[j], v0[j]
                 # a fixed-point step (|grad T| ~ 1e-3: to ~1e-4 px), then Newton
                 x, y = _table_fixed_point(tcell, uj, vj)
