@@ -512,11 +512,22 @@ def _corners(t, i0, j0):
 
 
 @_inline
-def _bilinear(a00, a01, a10, a11, t, s, kx, ky):
-    """Value and gradient of the bilinear cell at weights ``(t, s)``."""
-    abot, atop = a00 + t * (a01 - a00), a10 + t * (a11 - a10)
-    return (abot + s * (atop - abot), ((1.0 - s) * (a01 - a00) + s * (a11 - a10)) * kx,
-            (atop - abot) * ky)
+def _cell_coefficients(a, kx, ky):
+    """``(c0, cx, cy, cxy)`` of the bilinear cell of corner values ``a`` (``_corners``) and
+    1/spans ``kx, ky``: its value is ``c0 + cx dx + cy dy + cxy dx dy`` at ``(dx, dy)``
+    from the cell's origin node. Computed once a cell; evaluating it then takes a third
+    fewer operations than the weights form (the inverse's table pass 1.3 ns a point
+    faster on the full chip, issue 13)."""
+    d01 = a[1] - a[0]
+    return a[0], d01 * kx, (a[2] - a[0]) * ky, ((a[3] - a[2]) - d01) * (kx * ky)
+
+
+@_inline
+def _cell_value(c, dx, dy):
+    """Value and gradient ``(d/dx, d/dy)`` of the cell of :func:`_cell_coefficients` at
+    ``(dx, dy)`` from its origin node (unused parts are left out by the compiler)."""
+    cy = c[2] + c[3] * dx
+    return c[0] + c[1] * dx + cy * dy, c[1] + c[3] * dy, cy
 
 
 @_apart
@@ -525,12 +536,10 @@ def _table_at(gf, gi, ax, ay, tx, ty, x, y):
     i0 = _own_cell(gf, gi, ax, x)[1]
     j0 = _own_cell(gf, gi, ay, y)[1]
     kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
-    t = (x - gf[ax[4] + i0]) * kx
-    s = (y - gf[ay[4] + j0]) * ky
-    a00, a01, a10, a11 = _corners(tx, i0, j0)
-    b00, b01, b10, b11 = _corners(ty, i0, j0)
-    vx, vxx, vxy = _bilinear(a00, a01, a10, a11, t, s, kx, ky)
-    vy, vyx, vyy = _bilinear(b00, b01, b10, b11, t, s, kx, ky)
+    dx = x - gf[ax[4] + i0]
+    dy = y - gf[ay[4] + j0]
+    vx, vxx, vxy = _cell_value(_cell_coefficients(_corners(tx, i0, j0), kx, ky), dx, dy)
+    vy, vyx, vyy = _cell_value(_cell_coefficients(_corners(ty, i0, j0), kx, ky), dx, dy)
     return vx, vy, vxx, vxy, vyx, vyy
 
 
@@ -557,33 +566,33 @@ def _snap(lo, hi, first, last, v, slack, upper):
 @_apart
 def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0):
     """The bilinear cell of node intervals (i0, j0) in zones (zx, zy): its extent, origin
-    node, 1/spans and the corner values of both tables. Branch-free."""
+    node, 1/spans and the coefficients of both tables (:func:`_cell_coefficients`).
+    Branch-free."""
     xlo, xhi = _extent(gf, gi, ax, zx, i0)
     ylo, yhi = _extent(gf, gi, ay, zy, j0)
-    return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0], gf[ax[7] + i0], gf[ay[7] + j0],
-            _corners(tx, i0, j0), _corners(ty, i0, j0))
+    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]
+    return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0], kx, ky,
+            _cell_coefficients(_corners(tx, i0, j0), kx, ky),
+            _cell_coefficients(_corners(ty, i0, j0), kx, ky))
 
 
 @_inline
 def _table_fixed_point(cell, u, v):
     """``(u, v) - T(u, v)`` in the bilinear ``cell`` of :func:`_cell_nodes`: a first step
     of ``(x, y) + T(x, y) = (u, v)``, as close as ``|grad T|`` times ``|T|``."""
-    x0, y0, kx, ky, a, b = cell[4], cell[5], cell[6], cell[7], cell[8], cell[9]
-    t = (u - x0) * kx
-    s = (v - y0) * ky
-    return (u - _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)[0],
-            v - _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)[0])
+    dx = u - cell[4]
+    dy = v - cell[5]
+    return u - _cell_value(cell[8], dx, dy)[0], v - _cell_value(cell[9], dx, dy)[0]
 
 
 @_inline
 def _newton_step(cell, x, y, u, v):
     """One Newton step of ``(x, y) + T(x, y) = (u, v)`` in the bilinear ``cell`` of
     :func:`_cell_nodes`: the step ``(sx, sy)`` to subtract."""
-    x0, y0, kx, ky, a, b = cell[4], cell[5], cell[6], cell[7], cell[8], cell[9]
-    t = (x - x0) * kx
-    s = (y - y0) * ky
-    lx, lxx, lxy = _bilinear(a[0], a[1], a[2], a[3], t, s, kx, ky)
-    ly, lyx, lyy = _bilinear(b[0], b[1], b[2], b[3], t, s, kx, ky)
+    dx = x - cell[4]
+    dy = y - cell[5]
+    lx, lxx, lxy = _cell_value(cell[8], dx, dy)
+    ly, lyx, lyy = _cell_value(cell[9], dx, dy)
     fx = x + lx - u
     fy = y + ly - v
     j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
@@ -871,8 +880,8 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     delta = (mode & FORWARD_DELTA) != 0
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
-    kx, ky, x0, y0 = 0.0, 0.0, 0.0, 0.0
-    a00, a01, a10, a11, b00, b01, b10, b11 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    x0, y0 = 0.0, 0.0
+    ca = cb = (0.0, 0.0, 0.0, 0.0)
     n = x.size
     c = min(CHUNK, n)
     u = _floats(c)
@@ -910,12 +919,10 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                     cy_lo, cy_hi = _cell_range(gf, gi, ay, zy, j0)
                     kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
                     x0, y0 = gf[ax[4] + i0], gf[ay[4] + j0]
-                    a00, a01, a10, a11 = _corners(tx, i0, j0)
-                    b00, b01, b10, b11 = _corners(ty, i0, j0)
-                tt = (xp - x0) * kx
-                ss = (yp - y0) * ky
-                dxt = _bilinear(a00, a01, a10, a11, tt, ss, kx, ky)[0]
-                dyt = _bilinear(b00, b01, b10, b11, tt, ss, kx, ky)[0]
+                    ca = _cell_coefficients(_corners(tx, i0, j0), kx, ky)
+                    cb = _cell_coefficients(_corners(ty, i0, j0), kx, ky)
+                dxt = _cell_value(ca, xp - x0, yp - y0)[0]
+                dyt = _cell_value(cb, xp - x0, yp - y0)[0]
             if delta:
                 oa[k] = dxt
                 ob[k] = dyt
