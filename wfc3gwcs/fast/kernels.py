@@ -516,8 +516,8 @@ def _cell_coefficients(a, kx, ky):
     """``(c0, cx, cy, cxy)`` of the bilinear cell of corner values ``a`` (``_corners``) and
     1/spans ``kx, ky``: its value is ``c0 + cx dx + cy dy + cxy dx dy`` at ``(dx, dy)``
     from the cell's origin node. Computed once a cell; evaluating it then takes a third
-    fewer operations than the weights form (the inverse's table pass 1.3 ns a point
-    faster on the full chip, issue 13)."""
+    fewer operations than blending the corners with weights at each point (the inverse
+    0.7-1.3 ns a point faster on the full chip, the forward 0.5-0.7 ns; issue 13)."""
     d01 = a[1] - a[0]
     return a[0], d01 * kx, (a[2] - a[0]) * ky, ((a[3] - a[2]) - d01) * (kx * ky)
 
