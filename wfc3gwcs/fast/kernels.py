@@ -489,17 +489,10 @@ def _extent(gf, gi, ax, z, i0):
 
 @_inline
 def _in_zone(gf, ax, z, lo, hi):
-    """``[lo, hi)`` clipped to zone ``z`` (half-open, the rule at lines applied)."""
+    """``[lo, hi)`` clipped to zone ``z`` (half-open, the rule at lines applied). Of a
+    cell's extent (:func:`_cell_nodes`): the points :func:`_own_cell` gives that cell, the
+    cell never extended beyond its zone."""
     return max(lo, gf[ax[11] + z]), min(hi, gf[ax[12] + z])
-
-
-@_apart
-def _cell_range(gf, gi, ax, z, i0):
-    """``[lo, hi)``: the points of zone ``z`` whose interval is that of node ``i0`` (the
-    points :func:`_own_cell` gives this cell: the cell never extended beyond its zone).
-    Branch-free."""
-    lo, hi = _extent(gf, gi, ax, z, i0)
-    return _in_zone(gf, ax, z, lo, hi)
 
 
 @_apart
@@ -533,13 +526,13 @@ def _cell_value(c, dx, dy):
 @_apart
 def _table_at(gf, gi, ax, ay, tx, ty, x, y):
     """Table values and Jacobian at (x, y), each point in its own zone."""
-    i0 = _own_cell(gf, gi, ax, x)[1]
-    j0 = _own_cell(gf, gi, ay, y)[1]
-    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
-    dx = x - gf[ax[4] + i0]
-    dy = y - gf[ay[4] + j0]
-    vx, vxx, vxy = _cell_value(_cell_coefficients(_corners(tx, i0, j0), kx, ky), dx, dy)
-    vy, vyx, vyy = _cell_value(_cell_coefficients(_corners(ty, i0, j0), kx, ky), dx, dy)
+    zx, i0 = _own_cell(gf, gi, ax, x)
+    zy, j0 = _own_cell(gf, gi, ay, y)
+    cell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
+    dx = x - cell[4]
+    dy = y - cell[5]
+    vx, vxx, vxy = _cell_value(cell[6], dx, dy)
+    vy, vyx, vyy = _cell_value(cell[7], dx, dy)
     return vx, vy, vxx, vxy, vyx, vyy
 
 
@@ -566,12 +559,13 @@ def _snap(lo, hi, first, last, v, slack, upper):
 @_apart
 def _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0):
     """The bilinear cell of node intervals (i0, j0) in zones (zx, zy): its extent, origin
-    node, 1/spans and the coefficients of both tables (:func:`_cell_coefficients`).
+    node and the coefficients of both tables (:func:`_cell_coefficients`), as
+    ``(xlo, xhi, ylo, yhi, x0, y0, cx, cy)``; every path builds its cells here.
     Branch-free."""
     xlo, xhi = _extent(gf, gi, ax, zx, i0)
     ylo, yhi = _extent(gf, gi, ay, zy, j0)
-    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]
-    return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0], kx, ky,
+    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
+    return (xlo, xhi, ylo, yhi, gf[ax[4] + i0], gf[ay[4] + j0],
             _cell_coefficients(_corners(tx, i0, j0), kx, ky),
             _cell_coefficients(_corners(ty, i0, j0), kx, ky))
 
@@ -582,7 +576,7 @@ def _table_fixed_point(cell, u, v):
     of ``(x, y) + T(x, y) = (u, v)``, as close as ``|grad T|`` times ``|T|``."""
     dx = u - cell[4]
     dy = v - cell[5]
-    return u - _cell_value(cell[8], dx, dy)[0], v - _cell_value(cell[9], dx, dy)[0]
+    return u - _cell_value(cell[6], dx, dy)[0], v - _cell_value(cell[7], dx, dy)[0]
 
 
 @_inline
@@ -591,8 +585,8 @@ def _newton_step(cell, x, y, u, v):
     :func:`_cell_nodes`: the step ``(sx, sy)`` to subtract."""
     dx = x - cell[4]
     dy = y - cell[5]
-    lx, lxx, lxy = _cell_value(cell[8], dx, dy)
-    ly, lyx, lyy = _cell_value(cell[9], dx, dy)
+    lx, lxx, lxy = _cell_value(cell[6], dx, dy)
+    ly, lyx, lyy = _cell_value(cell[7], dx, dy)
     fx = x + lx - u
     fy = y + ly - v
     j11, j12, j21, j22 = 1.0 + lxx, lxy, lyx, 1.0 + lyy
@@ -880,8 +874,8 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     delta = (mode & FORWARD_DELTA) != 0
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
-    x0, y0 = 0.0, 0.0
-    ca = cb = (0.0, 0.0, 0.0, 0.0)
+    zero4 = (0.0, 0.0, 0.0, 0.0)
+    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
     n = x.size
     c = min(CHUNK, n)
     u = _floats(c)
@@ -915,14 +909,12 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                 if not (xp >= cx_lo and xp < cx_hi and yp >= cy_lo and yp < cy_hi):
                     zx, i0 = _own_cell(gf, gi, ax, xp)
                     zy, j0 = _own_cell(gf, gi, ay, yp)
-                    cx_lo, cx_hi = _cell_range(gf, gi, ax, zx, i0)
-                    cy_lo, cy_hi = _cell_range(gf, gi, ay, zy, j0)
-                    kx, ky = gf[ax[7] + i0], gf[ay[7] + j0]  # 0 in a single-node zone
-                    x0, y0 = gf[ax[4] + i0], gf[ay[4] + j0]
-                    ca = _cell_coefficients(_corners(tx, i0, j0), kx, ky)
-                    cb = _cell_coefficients(_corners(ty, i0, j0), kx, ky)
-                dxt = _cell_value(ca, xp - x0, yp - y0)[0]
-                dyt = _cell_value(cb, xp - x0, yp - y0)[0]
+                    cell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
+                    # the points the cell owns
+                    cx_lo, cx_hi = _in_zone(gf, ax, zx, cell[0], cell[1])
+                    cy_lo, cy_hi = _in_zone(gf, ay, zy, cell[2], cell[3])
+                dxt = _cell_value(cell[6], xp - cell[4], yp - cell[5])[0]
+                dyt = _cell_value(cell[7], xp - cell[4], yp - cell[5])[0]
             if delta:
                 oa[k] = dxt
                 ob[k] = dyt
@@ -1009,7 +1001,7 @@ def _inverse_point(p, g, tx, ty, use_table, reach, curv, tol, max_iter, zone_sla
     gf, gi, ax, ay = _grid(g)
     czx, czy = -1, -1  # the zones of the cell in use: none yet
     zero4 = (0.0, 0.0, 0.0, 0.0)
-    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
+    cell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, zero4, zero4)  # (empty) like _cell_nodes
     ok = True
     if not poly_done:
         ok = math.isfinite(xc) and math.isfinite(yc)
@@ -1129,7 +1121,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     upx, upy = ax[15] != 0, ay[15] != 0
     # the cell of the table pass (empty, like _cell_nodes), the points that may start in
     # it and where their preimages are accepted: none yet
-    tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero4, zero4)
+    tcell = (1.0, 0.0, 1.0, 0.0, 0.0, 0.0, zero4, zero4)
     sx_lo, sx_hi, sy_lo, sy_hi = 1.0, 0.0, 1.0, 0.0
     ac_x_lo, ac_x_hi, ac_y_lo, ac_y_hi = 1.0, 0.0, 1.0, 0.0
     c = min(CHUNK, n)
@@ -1198,7 +1190,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                     zx, i0 = _own_cell(gf, gi, ax, u)
                     zy, j0 = _own_cell(gf, gi, ay, v)
                     tcell = _cell_nodes(gf, gi, ax, ay, tx, ty, zx, zy, i0, j0)
-                    # the points the cell owns (_cell_range) and its zone's lines
+                    # the points the cell owns and its zone's lines
                     rx_lo, rx_hi = _in_zone(gf, ax, zx, tcell[0], tcell[1])
                     ry_lo, ry_hi = _in_zone(gf, ay, zy, tcell[2], tcell[3])
                     lx0, lx1 = gf[ax[8] + zx], gf[ax[8] + zx + 1]
