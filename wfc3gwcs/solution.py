@@ -187,6 +187,22 @@ class Solution:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def digest(self) -> str:
+        """Return a SHA-256 hex digest of what :meth:`__eq__` compares.
+
+        The filter, chip, polynomial, linear terms, table origin and tables (their float64
+        bytes): equal solutions have equal digests, and any edit changes it. Used to name
+        a solution in files and to key caches by content.
+        """
+        import hashlib
+
+        h = hashlib.sha256()
+        h.update(repr((self.filter, self.chip, self.a, self.b,
+                       dataclasses.astuple(self.linear), self.table_origin)).encode())
+        for table in (self.table_x, self.table_y):
+            h.update(np.ascontiguousarray(table, dtype="<f8").tobytes())
+        return h.hexdigest()
+
     def __repr__(self) -> str:
         source = self.provenance.get("source", "")
         tables = "zero tables" if not (self.table_x.any() or self.table_y.any()) else (

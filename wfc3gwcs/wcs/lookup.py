@@ -71,6 +71,11 @@ LINE_MARGIN: float = 1.0
 #: Below this max error (pixels) on the check grid, SIP alone is written (no tables).
 SIP_ONLY_TOLERANCE: float = 1e-3
 
+#: Distances (pixels, either side) from each lithographic line at which the error is also
+#: checked: the uniform grid alone seldom comes within a pixel of a line, where the FITS
+#: tables spread the jump over one cell and the error is largest.
+LINE_OFFSETS: tuple[float, ...] = (0.01, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 0.9)
+
 
 def lithographic_lines(chip: int, ltv: tuple[float, float] = (0.0, 0.0)
                        ) -> tuple[np.ndarray, np.ndarray]:
@@ -95,15 +100,19 @@ class ChipFitsWCS:
     wcs : astropy.wcs.WCS
         TAN-SIP with ``cpdis1/2`` and ``det2im1/2`` look-up tables (or SIP only).
     rms_px : float
-        Rms error over the points farther than :data:`LINE_MARGIN` from a lithographic
-        line (next to a line the error is the table's jump spread over the FITS table's
-        cell, and the rms there depends on how the grid samples it), pixels.
+        Rms error over the points of the uniform check grid farther than
+        :data:`LINE_MARGIN` from a lithographic line, pixels.
     max_px : float
         Max error over the points farther than :data:`LINE_MARGIN` from a lithographic line.
     max_all_px : float
-        Max error over every point (including those next to a line).
+        Max error over every point checked, including the points every
+        :data:`LINE_OFFSETS` either side of each line (next to a line the FITS tables
+        spread the solution's jump over one table cell: the error there is largest).
+    rms_all_px : float
+        Rms error over every point of the uniform check grid, the lines' neighbourhood
+        included at the grid's own density.
     n : int
-        Points of the check grid.
+        Points checked (the uniform grid and the points next to the lines).
     check_step : float
         Step of the check grid, pixels.
     sip_degree : int
@@ -118,6 +127,7 @@ class ChipFitsWCS:
     rms_px: float
     max_px: float
     max_all_px: float
+    rms_all_px: float
     n: int
     check_step: float
     sip_degree: int
@@ -128,16 +138,23 @@ class ChipFitsWCS:
                               ) -> tuple[fits.Header, list[fits.ImageHDU]]:
         """Return the WCS keywords and the ``WCSDVARR``/``D2IMARR`` extensions.
 
+        The keywords are in the form stwcs and drizzlepac write themselves: a ``CDi_j``
+        matrix (no ``PCi_j``/``CDELTi``) and the forward SIP only (no ``AP``/``BP``).
         ``first_extver``: EXTVER of this chip's first table of each kind (the tables of
         axis 1 and 2 get ``first_extver`` and ``first_extver + 1``), so the chips of one
         file do not share EXTVERs (stwcs numbers them 1, 2 for SCI,1 and 3, 4 for SCI,2).
         Keywords added: ``CPERRj``/``D2IMERRj`` (largest table value, pixels) and the
-        error figures ``WCSDRMS``, ``WCSDMAX``, ``WCSDMAXA``, ``WCSDSTEP``.
+        error figures (pixels) ``DPERRRMS``/``DPERRMAX`` (every point, the lines'
+        neighbourhood included), ``DPERRFRM``/``DPERRFMX`` (farther than
+        :data:`LINE_MARGIN` from a line) and ``DPERRSTP`` (the check grid's step). They
+        start with ``DP``, as the distortion keywords do, so that drizzlepac drops them
+        from its products as it drops ``DPj``: a drizzled image does not inherit a
+        chip's figures.
         """
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FITSFixedWarning)
             hdulist = self.wcs.to_fits(relax=True)
-        header = hdulist[0].header
+        header = cd_form(hdulist[0].header)
         for key in ("NAXIS", "NAXIS1", "NAXIS2", "EXTEND", "SIMPLE", "BITPIX"):
             header.remove(key, ignore_missing=True)
         exts = []
@@ -151,11 +168,36 @@ class ChipFitsWCS:
             key = f"CPERR{num}" if kind == "DP" else f"D2IMERR{num}"
             header[key] = (err, "[pix] largest value of the look-up table")
             exts.append(hdu)
-        header["WCSDRMS"] = (self.rms_px, "[pix] rms vs wfc3gwcs, >1 px from lines")
-        header["WCSDMAX"] = (self.max_px, f"[pix] max error >{LINE_MARGIN:g} px from a litho line")
-        header["WCSDMAXA"] = (self.max_all_px, "[pix] max error over the whole grid")
-        header["WCSDSTEP"] = (self.check_step, "[pix] step of the check grid")
+        far = f">{LINE_MARGIN:g} px from a litho line"
+        header["DPERRRMS"] = (self.rms_all_px, "[pix] rms error vs wfc3gwcs, whole chip")
+        header["DPERRMAX"] = (self.max_all_px, "[pix] max error vs wfc3gwcs, lines included")
+        header["DPERRFRM"] = (self.rms_px, f"[pix] rms error {far}")
+        header["DPERRFMX"] = (self.max_px, f"[pix] max error {far}")
+        header["DPERRSTP"] = (self.check_step, "[pix] step of the check grid")
         return header, exts
+
+
+def cd_form(header: fits.Header) -> fits.Header:
+    """Return ``header`` with its ``PCi_j``/``CDELTi`` (primary key) written as ``CDi_j``.
+
+    ``CDi_j = CDELTi * PCi_j`` (FITS defaults: ``PCi_j`` the unit matrix, ``CDELTi`` 1).
+    wcslib gives ``PC`` priority over ``CD`` when both are present, so a tool that writes
+    ``CD`` into a copy of the header (drizzlepac does) would be shadowed by a ``PC`` left
+    behind; stwcs writes ``CD`` alone for the same reason.
+    """
+    out = header.copy()
+    naxis = int(out.get("WCSAXES", 2))
+    cdelt = [float(out.get(f"CDELT{i}", 1.0)) for i in range(1, naxis + 1)]
+    for i in range(1, naxis + 1):
+        for j in range(1, naxis + 1):
+            pc = float(out.get(f"PC{i}_{j}", 1.0 if i == j else 0.0))
+            out.set(f"CD{i}_{j}", cdelt[i - 1] * pc, f"partial of axis {i} w.r.t. pixel {j}",
+                    after=f"PC{i}_{j}" if f"PC{i}_{j}" in out else None)
+    for i in range(1, naxis + 1):
+        out.remove(f"CDELT{i}", ignore_missing=True)
+        for j in range(1, naxis + 1):
+            out.remove(f"PC{i}_{j}", ignore_missing=True)
+    return out
 
 
 def _sky_error_px(truth: WCS, approx: FitsWCS, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -170,6 +212,30 @@ def _check_grid(shape: tuple[int, int], step: float) -> tuple[np.ndarray, np.nda
     xs = np.append(np.arange(-0.5 + step / 2, nx - 0.5, step), nx - 0.5 - 1e-9)
     ys = np.append(np.arange(-0.5 + step / 2, ny - 0.5, step), ny - 0.5 - 1e-9)
     return np.meshgrid(xs, ys)
+
+
+def _line_points(shape: tuple[int, int], lines: tuple[np.ndarray, np.ndarray], step: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Points :data:`LINE_OFFSETS` either side of each line on the image, every ``step``
+    px along it (image pixels, astropy convention)."""
+    ny, nx = shape
+    offsets = np.concatenate([-np.array(LINE_OFFSETS), LINE_OFFSETS])
+    xs, ys = [], []
+    along_y = np.arange(-0.5 + step / 2, ny - 0.5, step)
+    along_x = np.arange(-0.5 + step / 2, nx - 0.5, step)
+    for xl in lines[0]:
+        px, py = np.meshgrid(xl + offsets, along_y)
+        keep = (px > -0.5) & (px < nx - 0.5)
+        xs.append(px[keep])
+        ys.append(py[keep])
+    for yl in lines[1]:
+        px, py = np.meshgrid(along_x, yl + offsets)
+        keep = (py > -0.5) & (py < ny - 0.5)
+        xs.append(px[keep])
+        ys.append(py[keep])
+    if not xs:
+        return np.empty(0), np.empty(0)
+    return np.concatenate(xs), np.concatenate(ys)
 
 
 def _focal(w: FitsWCS, ra: np.ndarray, dec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -267,7 +333,9 @@ def fits_approximation(truth: WCS, smooth: WCS, *, lines: tuple[np.ndarray, np.n
     table_step = int(table_step)
     nx, ny = truth.pixel_shape
     shape = (ny, nx)
-    header = smooth.to_fits_sip(max_pix_error=max_pix_error, max_inv_pix_error=1e-3)
+    # the forward SIP only: stwcs/drizzlepac write no AP/BP, and drizzlepac leaves them in a
+    # drizzled product's header, where astropy.wcs would read a distortion-only inverse
+    header = smooth.to_fits_sip(max_pix_error=max_pix_error, max_inv_pix_error=None)
     degree = int(header["A_ORDER"])
     for key in ("WCSNAME", "SIPMXERR", "SIPIVERR", "MJDREF"):
         header.remove(key, ignore_missing=True)
@@ -281,6 +349,10 @@ def fits_approximation(truth: WCS, smooth: WCS, *, lines: tuple[np.ndarray, np.n
         near |= np.abs(x - xl) <= LINE_MARGIN
     for yl in lines[1]:
         near |= np.abs(y - yl) <= LINE_MARGIN
+    lx, ly = _line_points(shape, lines, check_step)
+    x, y = np.concatenate([x.ravel(), lx]), np.concatenate([y.ravel(), ly])
+    uniform = np.arange(x.size) < near.size
+    near = np.concatenate([near.ravel(), np.ones(lx.size, dtype=bool)])
     err = _sky_error_px(truth, w, x, y)
     notes = [f"SIP degree {degree} fitted to the solution without look-up tables"]
     use_tables = tables if isinstance(tables, bool) else bool(err.max() > SIP_ONLY_TOLERANCE)
@@ -307,7 +379,8 @@ def fits_approximation(truth: WCS, smooth: WCS, *, lines: tuple[np.ndarray, np.n
     return ChipFitsWCS(
         wcs=w, rms_px=float(np.sqrt(np.mean(far**2))) if far.size else float("nan"),
         max_px=float(far.max()) if far.size else float("nan"),
-        max_all_px=float(err.max()), n=int(err.size), check_step=float(check_step),
+        max_all_px=float(err.max()), rms_all_px=float(np.sqrt(np.mean(err[uniform]**2))),
+        n=int(err.size), check_step=float(check_step),
         sip_degree=degree, tables=use_tables, notes=notes,
     )
 

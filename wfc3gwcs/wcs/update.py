@@ -1,12 +1,20 @@
 """Write this package's WCS back into a copy of a WFC3/UVIS ``_flt``/``_flc`` file.
 
-Each SCI extension's primary WCS becomes the pipeline WCS as a FITS WCS that
-``astropy.wcs.WCS(header, hdulist)``, drizzlepac and DS9 read (TAN-SIP plus
-``CPDIS``/``WCSDVARR`` and ``D2IMARR`` look-up tables, see :mod:`wfc3gwcs.wcs.lookup`),
-with a new ``WCSNAME``, ``S_REGION`` from the footprint and the approximation's measured
-error (``WCSDRMS``, ``WCSDMAX``, ``WCSDMAXA``, pixels). The previous primary WCS is kept as
-an alternate WCS under the next free key letter, its ``WCSNAME`` and SIP coefficients
-suffixed with that letter (the stwcs convention this package's bundled header shows).
+Each SCI extension's primary WCS becomes the pipeline WCS as a FITS WCS in the form stwcs
+and drizzlepac write themselves (``CDi_j``, forward TAN-SIP, ``CPDIS``/``WCSDVARR`` and
+``D2IMARR`` look-up tables, see :mod:`wfc3gwcs.wcs.lookup`), read by
+``astropy.wcs.WCS(header, hdulist)``, stwcs ``HSTWCS``, drizzlepac and DS9, with a new
+``WCSNAME``, the approximation's measured error (``DPERR*``, pixels), ``ORIENTAT`` and the
+IDCTAB terms (``IDCSCALE``, ``OCX/OCY``) of the new WCS, and ``S_REGION`` updated where the
+source had one. The primary header names the new distortion model
+(:mod:`wfc3gwcs.wcs.identity`).
+
+The previous WCS is kept whole, the way stwcs keeps it when a WCS with another
+distortion model is applied: the primary WCS (linear part, SIP, look-up tables) as a
+headerlet extension named after its WCSNAME, and so is each alternate WCS (they share the
+primary's distortion keywords, so they could not stay as alternates of the new one; the
+OPUS key ``O``, a plain TAN that stwcs never archives, stays). :func:`wfc3gwcs.restore_fits`
+or stwcs's ``headerlet.restore_from_headerlet`` put it back.
 
 :func:`fits_wcs_extensions` does it in memory; :func:`update_fits` writes a new file
 atomically (temporary file in the destination directory, fsync, rename). The source is
@@ -15,20 +23,27 @@ opened read-only and never modified.
 
 from __future__ import annotations
 
-import contextlib
 import gzip
 import os
 import re
-import string
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from astropy.io import fits
-from astropy.wcs import FITSFixedWarning, find_all_wcs
+from astropy.wcs import WCS as FitsWCS
+from astropy.wcs import FITSFixedWarning
 
 from .fits import ExposureWCS, PathOrHDUList, _open, chip_solution, wcs_from_exposure
+from .headerlet import (
+    HDRLET,
+    find_headerlets,
+    headerlet_hdu,
+    make_headerlet,
+    remove_wcs,
+)
+from .identity import hst_terms, identity_keywords, solution_tag
 from .lookup import ChipFitsWCS, wcs_to_fits
 
 __all__ = ["DEFAULT_WCSNAME", "FitsWriteback", "fits_wcs_extensions", "update_fits"]
@@ -36,15 +51,11 @@ __all__ = ["DEFAULT_WCSNAME", "FitsWriteback", "fits_wcs_extensions", "update_fi
 #: WCSNAME given to the new primary WCS unless ``wcsname=`` says otherwise.
 DEFAULT_WCSNAME: str = "WFC3GWCS-BELLINI2011"
 
-# Keywords of a primary WCS (no alternate letter): archived, then replaced.
-_WCS_KEY = re.compile(
-    r"^(WCSAXES|WCSNAME|CRPIX\d|CRVAL\d|CDELT\d|CTYPE\d|CUNIT\d|CROTA\d|CD\d_\d|PC\d_\d"
-    r"|PV\d_\d+|PS\d_\d+|LONPOLE|LATPOLE|RADESYS|RESTFRQ|RESTWAV"
-    r"|A_ORDER|B_ORDER|AP_ORDER|BP_ORDER|A_DMAX|B_DMAX|(A|B|AP|BP)_\d+_\d+)$")
-# Keywords of the primary WCS's look-up tables and of our own error report: replaced.
-_TABLE_KEY = re.compile(r"^(CPDIS\d|CPERR\d|D2IMDIS\d|D2IMERR\d|D2IMEXT|NPOLEXT|AXISCORR"
-                        r"|WCSDRMS|WCSDMAX|WCSDMAXA|WCSDSTEP|S_REGION)$")
-_RECORD_KEY = re.compile(r"^(DP\d|D2IM\d)\.")
+#: Alternate keys left in place: stwcs's OPUS WCS (a plain TAN, never archived by stwcs).
+KEPT_ALTERNATES: str = "O"
+
+# Keywords a previous wfc3gwcs write-back left (provenance, the old error figures).
+_OURS = re.compile(r"^(WG[A-Z]+|WCSDRMS|WCSDMAX|WCSDMAXA|WCSDSTEP)$")
 
 
 @dataclass
@@ -59,26 +70,35 @@ class FitsWriteback:
         The ``WCSDVARR`` and ``D2IMARR`` extensions of every chip (unique EXTVERs).
     reports : dict
         ``{"SCI,1": ChipFitsWCS, ...}``: the FITS WCS and its measured error per chip.
-    alternates : dict
-        ``{"SCI,1": "D", ...}``: the key letter under which the previous primary WCS was kept.
+    archive : str
+        ``HDRNAME`` of the headerlet that holds the previous primary WCS (new, or already
+        in the file).
+    headerlets : list of astropy.io.fits.HDUList
+        The new headerlets (written as ``HDRLET`` extensions): the previous primary WCS
+        and alternates.
+    primary : dict
+        Primary-header keywords naming the new distortion model (``IDCTAB``, ``NPOLFILE``,
+        ``D2IMFILE``, ``SIPNAME``, ``DISTNAME``).
     exposure : ExposureWCS
         The pipeline WCSs that were written.
     notes : list of str
-        What was done (table sizes, keywords that could not be archived, ...).
+        What was done (table sizes, alternates archived, ...).
     """
 
     headers: dict[str, fits.Header]
     extensions: list[fits.ImageHDU]
     reports: dict[str, ChipFitsWCS]
-    alternates: dict[str, str]
+    archive: str
+    headerlets: list[fits.HDUList]
+    primary: dict[str, tuple[str, str]]
     exposure: ExposureWCS
     notes: list[str] = field(default_factory=list)
 
     def apply(self, hdulist: fits.HDUList) -> fits.HDUList:
-        """Return a new HDUList: ``hdulist`` with the new SCI headers and table extensions.
+        """Return a new HDUList: ``hdulist`` with the new SCI headers, tables and headerlets.
 
-        Old ``WCSDVARR``/``D2IMARR`` extensions (the replaced WCS's tables) are dropped;
-        ``hdulist`` itself is not modified.
+        Old ``WCSDVARR``/``D2IMARR`` extensions (the replaced WCS's tables, archived in
+        its headerlet) are dropped; ``hdulist`` itself is not modified.
         """
         from .. import __version__
 
@@ -86,80 +106,92 @@ class FitsWriteback:
         for hdu in hdulist:
             if hdu.name in ("WCSDVARR", "D2IMARR"):
                 continue
+            if isinstance(hdu, fits.hdu.base.NonstandardExtHDU):
+                out.append(hdu)  # headerlets: astropy's copy() of these drops their data
+                continue
             label = f"{hdu.name},{hdu.ver}"
             new = hdu.copy()
             if label in self.headers:
                 new.header = self.headers[label].copy()
             out.append(new)
-        out[0].header["WFC3GWCS"] = (__version__, "wfc3gwcs version that wrote the WCS")
-        out[0].header.add_history(f"wfc3gwcs {__version__}: primary WCS of"
-                                  f" {', '.join(self.headers)} replaced by the Bellini et al."
-                                  " (2011) solution (TAN-SIP + look-up tables)")
+        primary = out[0].header
+        for key, (value, comment) in self.primary.items():
+            primary.set(key, value, comment)
+        primary["WFC3GWCS"] = (__version__, "wfc3gwcs version that wrote the WCS")
+        primary["WGARCHIV"] = (self.archive, "headerlet holding the replaced WCS")
+        primary.add_history(f"wfc3gwcs {__version__}: primary WCS of"
+                            f" {', '.join(self.headers)} replaced by the Bellini et al."
+                            f" (2011) solution (TAN-SIP + look-up tables); previous WCS in"
+                            f" headerlet {self.archive!r}")
         out.extend(self.extensions)
+        n = sum(1 for h in out if h.name == HDRLET)
+        out.extend(headerlet_hdu(h, n + k) for k, h in enumerate(self.headerlets, start=1))
+        if "NEXTEND" in primary:
+            primary["NEXTEND"] = len(out) - 1
         return out
 
     def summary(self) -> str:
-        """One line per chip: error figures and the alternate key of the previous WCS."""
+        """One line per chip: error figures, and where the previous WCS is kept."""
         lines = []
         for label, r in self.reports.items():
             lines.append(f"{label}: rms {r.rms_px:.2e} px, max {r.max_px:.2e} px"
-                         f" (> 1 px from a lithographic line; {r.max_all_px:.2e} px overall)"
-                         f" on {r.n} points; previous WCS kept as key"
-                         f" {self.alternates[label]!r}")
+                         f" (> 1 px from a lithographic line; {r.max_all_px:.2e} px next to"
+                         f" a line) on {r.n} points")
+        lines.append(f"previous WCS kept as headerlet {self.archive!r}"
+                     " (wfc3gwcs restore, or stwcs headerlet.restore_from_headerlet)")
         return "\n".join(lines)
 
 
-def _used_keys(header: fits.Header, hdulist: fits.HDUList) -> set[str]:
-    used = {k[-1] for k in header if re.match(r"^(WCSNAME|CTYPE1|CRPIX1)[A-Z]$", k)}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with contextlib.suppress(Exception):
-            used |= {w.wcs.alt for w in find_all_wcs(header, keysel=None)}
-    return {u for u in used if u.strip()}
+_LINEAR_NAMES = ("CTYPE1", "CTYPE2", "CRPIX1", "CRPIX2", "CRVAL1", "CRVAL2", "CD1_1", "CD1_2",
+                 "CD2_1", "CD2_2", "PC1_1", "PC1_2", "PC2_1", "PC2_2", "CDELT1", "CDELT2")
 
 
-def next_free_key(header: fits.Header, hdulist: fits.HDUList | None = None) -> str:
-    """Return the first letter A..Z not used by an alternate WCS of ``header``."""
-    used = _used_keys(header, hdulist)
-    for letter in string.ascii_uppercase:
-        if letter not in used:
-            return letter
-    raise ValueError(f"all 26 alternate WCS keys are in use ({''.join(sorted(used))});"
-                     " cannot archive the primary WCS")
+def _linear_values(header: fits.Header, key: str) -> tuple:
+    """The linear part of WCS ``key`` (``" "``: the primary), to tell equal WCSs apart."""
+    return tuple(header.get(name + key.strip()) for name in _LINEAR_NAMES)
 
 
-def archive_primary(header: fits.Header, key: str) -> tuple[fits.Header, list[str]]:
-    """Return ``header`` with its primary WCS copied under alternate ``key`` and removed.
+def _archive(hdulist: fits.HDUList, sci_exts: list[tuple[str, int]]
+             ) -> tuple[str, list[fits.HDUList], set[str], list[str]]:
+    """Headerlets of the primary WCS and of each alternate (but the kept ones).
 
-    Every primary WCS keyword (:data:`_WCS_KEY`: CRPIX, CRVAL, CD/PC, CTYPE, ..., WCSNAME,
-    SIP) is copied as ``KEYWORD + key`` when that name fits in 8 characters; the names that
-    do not (e.g. ``AP_ORDER``) are listed in the returned notes. Then the primary WCS, its
-    look-up-table keywords and any previous wfc3gwcs report are removed.
+    Returns the HDRNAME holding the primary WCS, the new headerlet HDUs, the alternate
+    keys to remove and notes. A WCS already archived under its name (by stwcs or an
+    earlier write-back) is not archived again, as stwcs does.
     """
-    out = header.copy()
+    first = hdulist[sci_exts[0]].header
+    existing = set(find_headerlets(hdulist))
+    wcsname = str(first.get("WCSNAME", "")).strip()
+    root = str(hdulist[0].header.get("ROOTNAME", "")).strip()
+    hdrname = wcsname or f"{root}_orig"
+    linear = {}  # HDRNAME -> (linear cards of the first chip, keys)
+    new: dict[str, fits.HDUList] = {}
     notes = []
-    if "WCSNAME" not in out:
-        out["WCSNAME"] = "UNNAMED"
-    for card in header.cards:
-        name = card.keyword
-        if _WCS_KEY.match(name):
-            alt = name + key
-            if len(alt) > 8:
-                notes.append(f"{name} not archived (no 8-character alternate name)")
-                continue
-            out.set(alt, card.value, card.comment)
-    archived_name = out["WCSNAME"]
-    out[f"WCSNAME{key}"] = archived_name
-    for name in list(out.keys()):
-        if _WCS_KEY.match(name) or _TABLE_KEY.match(name) or _RECORD_KEY.match(name):
-            out.remove(name, ignore_missing=True, remove_all=True)
-    return out, notes
+    keys = sorted(k[-1] for k in first if re.fullmatch(r"WCSNAME[A-Z]", k)
+                  and k[-1] not in KEPT_ALTERNATES)
 
-
-def s_region(wcs) -> str:
-    """Return ``POLYGON ICRS ra dec ...``: the footprint of a pipeline WCS (degrees)."""
-    corners = np.asarray(wcs.footprint())
-    return "POLYGON ICRS " + " ".join(f"{ra:.8f} {dec:.8f}" for ra, dec in corners)
+    if hdrname not in existing:
+        new[hdrname] = make_headerlet(hdulist, sci_exts, hdrname=hdrname,
+                                      descrip="previous primary WCS (wfc3gwcs update)")
+    linear[hdrname] = [_linear_values(first, " "), ""]
+    for key in keys:
+        name = str(first[f"WCSNAME{key}"]).strip() or f"{root}_{key}"
+        mine = _linear_values(first, key)
+        same = next((h for h, (c, _) in linear.items() if c == mine
+                     and (h == name or h.startswith(f"{name}_"))), None)
+        if same is None:
+            same = name if name not in linear and name not in existing else f"{name}_{key}"
+            if same not in existing:
+                new[same] = make_headerlet(hdulist, sci_exts, hdrname=same, key=key,
+                                           descrip=f"alternate WCS {key} (wfc3gwcs update)")
+            linear[same] = [mine, ""]
+        linear[same][1] += key
+        notes.append(f"alternate WCS {key} ({name!r}) archived in headerlet {same!r}")
+    for name, headerlet in new.items():
+        if linear[name][1]:
+            headerlet[0].header["ALTKEYS"] = (linear[name][1],
+                                              "alternate keys that held this WCS (wfc3gwcs)")
+    return hdrname, list(new.values()), set(keys), notes
 
 
 def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEFAULT_WCSNAME,
@@ -199,31 +231,65 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
         approx_kw = {"tables": tables}
         if table_step is not None:
             approx_kw["table_step"] = table_step
-        headers, exts, reports, alternates, notes = {}, [], {}, {}, []
+        sci_exts = [exposure.chips[label].ext for label in exposure.wcs]
+        archive, headerlets, removed, notes = _archive(hdulist, sci_exts)
+        headers, wcs_headers, exts, reports, solutions = {}, {}, [], {}, {}
         for k, (label, w) in enumerate(exposure.wcs.items()):
             chip = exposure.chips[label]
-            report = wcs_to_fits(w, solution=chip_solution(chip, solution), **approx_kw)
-            wcs_header, chip_exts = report.header_and_extensions(first_extver=2 * k + 1)
-            old = hdulist[chip.ext].header
-            key = next_free_key(old, hdulist)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", FITSFixedWarning)
-                new, archive_notes = archive_primary(old, key)
-            new.set("WCSNAME", wcsname.strip(), "wfc3gwcs: Bellini et al. (2011) solution")
-            for card in wcs_header.cards:
-                new.set(card.keyword, card.value, card.comment)
-            new["S_REGION"] = (s_region(w), "footprint of the chip (ICRS, deg)")
-            _provenance_cards(new, getattr(w, "wfc3gwcs_meta", None) or {})
-            cd = report.wcs.wcs.cd
-            new["ORIENTAT"] = (float(np.degrees(np.arctan2(cd[0, 1], cd[1, 1]))),
-                               "position angle of image y axis (deg. e of n)")
-            headers[label], reports[label], alternates[label] = new, report, key
+            solutions[chip.chip] = chip_solution(chip, solution)
+            report = wcs_to_fits(w, solution=solutions[chip.chip], **approx_kw)
+            wcs_headers[label], chip_exts = report.header_and_extensions(
+                first_extver=2 * k + 1)
+            reports[label] = report
             exts.extend(chip_exts)
-            notes += [f"{label}: {n}" for n in report.notes + archive_notes]
+            notes += [f"{label}: {n}" for n in report.notes]
+        chip0 = next(iter(exposure.chips.values()))
+        primary = identity_keywords(
+            solution_tag(chip0.filter, solutions),
+            str(hdulist[0].header.get("ROOTNAME", "")).strip(),
+            tables=any(e.name == "WCSDVARR" for e in exts),
+            d2im=any(e.name == "D2IMARR" for e in exts))
+        for label, w in exposure.wcs.items():
+            headers[label] = _chip_header(hdulist[exposure.chips[label].ext].header,
+                                          wcs_headers[label], reports[label], w,
+                                          wcsname.strip(), removed, primary)
     finally:
         if close:
             hdulist.close()
-    return FitsWriteback(headers, exts, reports, alternates, exposure, notes)
+    return FitsWriteback(headers, exts, reports, archive, headerlets, primary, exposure, notes)
+
+
+def _chip_header(old: fits.Header, wcs_header: fits.Header, report: ChipFitsWCS, w,
+                 wcsname: str, removed: set[str], primary: dict) -> fits.Header:
+    """The new header of one SCI extension: ``old`` without its WCS (archived), the
+    alternates ``removed`` and an earlier write-back's keywords, plus the new WCS."""
+    new = remove_wcs(old, removed)
+    for name in list(new.keys()):
+        if _OURS.match(name):
+            new.remove(name, ignore_missing=True, remove_all=True)
+    new.set("WCSNAME", wcsname, "wfc3gwcs: Bellini et al. (2011) solution")
+    for card in wcs_header.cards:
+        new.set(card.keyword, card.value, card.comment)
+    if "S_REGION" in old:
+        new["S_REGION"] = (s_region(w), "footprint of the chip (ICRS, deg)")
+    _provenance_cards(new, getattr(w, "wfc3gwcs_meta", None) or {})
+    cd = report.wcs.wcs.cd
+    new["ORIENTAT"] = (float(np.degrees(np.arctan2(cd[0, 1], cd[1, 1]))),
+                       "position angle of image y axis (deg. e of n)")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FITSFixedWarning)
+        old_cd = FitsWCS(old).pixel_scale_matrix
+    for key, (value, comment) in hst_terms(old, old_cd, cd).items():
+        new.set(key, value, comment)
+    if "IDCTAB" in new:  # the SCI headers of some files repeat the primary's
+        new["IDCTAB"] = primary["IDCTAB"]
+    return new
+
+
+def s_region(wcs) -> str:
+    """Return ``POLYGON ICRS ra dec ...``: the footprint of a pipeline WCS (degrees)."""
+    corners = np.asarray(wcs.footprint())
+    return "POLYGON ICRS " + " ".join(f"{ra:.8f} {dec:.8f}" for ra, dec in corners)
 
 
 def _provenance_cards(header: fits.Header, meta: dict) -> None:
@@ -289,9 +355,12 @@ def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None
 
     Notes
     -----
-    Read the result with ``astropy.wcs.WCS(hdulist["SCI", 1].header, hdulist)``: the
-    ``hdulist`` argument is needed for the look-up tables. The previous primary WCS is
-    ``WCS(header, key=result.alternates["SCI,1"])``.
+    Read the result with ``astropy.wcs.WCS(hdulist["SCI", 1].header, hdulist)`` (the
+    ``hdulist`` argument is needed for the look-up tables) or stwcs
+    ``HSTWCS(hdulist, ext=("SCI", 1))``. The previous WCS is the headerlet
+    ``result.archive``: :func:`wfc3gwcs.restore_fits` (or stwcs
+    ``headerlet.restore_from_headerlet``) writes it back. Drizzle the result with
+    drizzlepac's ``updatewcs=False`` (``docs/drizzling.md``).
     """
     src, dst = Path(src), Path(dst)
     if not src.is_file():
