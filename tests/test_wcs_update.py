@@ -10,6 +10,7 @@ the targets (rms 0.002 px; max 0.01 px beyond 1 px of a line), not measured numb
 from __future__ import annotations
 
 import hashlib
+import re
 from pathlib import Path
 
 import numpy as np
@@ -81,9 +82,31 @@ def test_written_file_read_by_astropy_meets_the_targets(written, label):
     # the recorded figures are those of the written file (recomputed here on another grid)
     with fits.open(written["dst"]) as hl:
         h = hl[label.split(",")[0], int(label[-1])].header
-    assert h["WCSDRMS"] <= RMS_TARGET and h["WCSDMAX"] <= MAX_TARGET
+    assert h["DPERRFRM"] <= RMS_TARGET and h["DPERRFMX"] <= MAX_TARGET
     rms_far = np.sqrt(np.mean(px[~near]**2))
-    assert abs(h["WCSDRMS"] - rms_far) <= 0.5 * h["WCSDRMS"] + 1e-6
+    assert abs(h["DPERRFRM"] - rms_far) <= 0.5 * h["DPERRFRM"] + 1e-6
+    # the figures over the whole chip include the lines' neighbourhood: no point of this
+    # independent grid (near the lines too) is worse than the recorded maximum
+    assert px.max() <= h["DPERRMAX"] * 1.05 + 1e-6
+    assert h["DPERRMAX"] >= h["DPERRFMX"]
+
+
+def test_written_wcs_is_in_the_form_stwcs_writes(written):
+    """CD (no PC/CDELT), forward SIP only: what drizzlepac rewrites in a copy without
+    leaving anything behind that wcslib would read first."""
+    with fits.open(written["dst"]) as hl:
+        for v in (1, 2):
+            h = hl["SCI", v].header
+            assert all(f"CD{i}_{j}" in h for i in (1, 2) for j in (1, 2))
+            assert not [k for k in h if re.fullmatch(r"(PC\d_\d|CDELT\d|(AP|BP)_\w+)", k)]
+            assert h["CTYPE1"] == "RA---TAN-SIP" and "A_ORDER" in h
+            cd = np.array([[h["CD1_1"], h["CD1_2"]], [h["CD2_1"], h["CD2_2"]]])
+            assert h["ORIENTAT"] == pytest.approx(np.degrees(np.arctan2(cd[0, 1], cd[1, 1])))
+            assert h["IDCSCALE"] == pytest.approx(wfc3gwcs.conventions.PLATE_SCALE_MAS / 1e3)
+            # the IDC linear terms keep the rotation that related them to the old CD
+            oc = np.array([[h["OCX11"], h["OCX10"]], [h["OCY11"], h["OCY10"]]])
+            rot = 3600 * cd @ np.linalg.inv(oc)
+            np.testing.assert_allclose(rot @ rot.T, np.eye(2), atol=1e-6)
 
 
 def test_jumps_survive_across_a_line():
@@ -120,30 +143,84 @@ def _sky_step(f, xl, y):
     return a.separation(b).to_value("mas") / wfc3gwcs.conventions.PLATE_SCALE_MAS - 3.0
 
 
-def test_previous_wcs_is_the_next_free_alternate(written):
+def test_previous_wcs_is_kept_whole_in_a_headerlet(written):
+    """The old primary WCS (with its SIP) and the alternates that shared its distortion
+    are headerlets; only the OPUS key stays an alternate; restore gives the source back."""
+    from wfc3gwcs.wcs.headerlet import find_headerlets, read_headerlet
+
     with fits.open(DATA) as src, fits.open(written["dst"]) as out:
+        names = find_headerlets(out)
+        assert written["result"].archive == src["SCI", 1].header["WCSNAME"] in names
+        assert out[0].header["WGARCHIV"] == written["result"].archive
+        hl = read_headerlet(out[names[written["result"].archive]])
+        assert hl[0].header["DISTNAME"] == src[0].header["DISTNAME"]
         for v in (1, 2):
             old, new = src["SCI", v].header, out["SCI", v].header
-            key = written["result"].alternates[f"SCI,{v}"]
-            assert f"WCSNAME{key}" not in old and "WCSNAMEA" in old  # a fresh letter
-            assert new[f"WCSNAME{key}"] == old["WCSNAME"]
-            assert new["WCSNAME"] == "TEST-WCS"
-            for k in ("CRVAL1", "CRVAL2", "CRPIX1", "CD1_1", "CD2_2", "CTYPE1", "A_2_0"):
-                assert new[k + key] == old[k]
-            for k in "OABC":  # alternates already there are kept
-                assert new[f"WCSNAME{k}"] == old[f"WCSNAME{k}"]
-            alt = WCS(new, out, key=key)
-            np.testing.assert_array_equal(alt.wcs.crval, WCS(old, src).wcs.crval)
+            assert new["WCSNAME"] == "TEST-WCS" and new["WCSNAMEO"] == old["WCSNAMEO"]
+            assert not [k for k in new if re.fullmatch(r"WCSNAME[A-NP-Z]", k)]
+            sip = hl["SIPWCS", v].header
+            for k in ("CRVAL1", "CRPIX2", "CD1_1", "CTYPE1", "A_2_0", "B_0_4", "OCX10"):
+                assert sip[k] == old[k]
+        restored = wfc3gwcs.restore_wcs(out)
+        x, y = np.meshgrid(np.linspace(0, 4095, 37), np.linspace(0, 2050, 23))
+        for v in (1, 2):
+            a = WCS(src["SCI", v].header, src).all_pix2world(x, y, 0)
+            b = WCS(restored["SCI", v].header, restored).all_pix2world(x, y, 0)
+            np.testing.assert_array_equal(a, b)
+            for k in "ABC":  # the alternates are back, to the digit
+                assert restored["SCI", v].header[f"CD1_1{k}"] == src["SCI", v].header[
+                    f"CD1_1{k}"]
+        for k in ("IDCTAB", "NPOLFILE", "SIPNAME", "DISTNAME"):
+            assert restored[0].header[k] == src[0].header[k]
 
 
-def test_source_unchanged_and_s_region(written):
-    assert hashlib.sha256(written["src"].read_bytes()).hexdigest() == written["before"]
+def test_update_of_the_restored_file_gives_the_same_file(written, tmp_path):
+    restored = tmp_path / "r_flc.fits"
+    assert wfc3gwcs.restore_fits(written["dst"], restored) == written["result"].archive
+    again = tmp_path / "again_flc.fits"
+    wfc3gwcs.update_fits(restored, again, solution=written["solution"], wcsname="TEST-WCS")
+    with fits.open(written["dst"]) as first, fits.open(again) as second:
+        assert [(h.name, h.ver) for h in first] == [(h.name, h.ver) for h in second]
+        for v in (1, 2):
+            a, b = first["SCI", v].header, second["SCI", v].header
+            assert [c.image for c in a.cards] == [c.image for c in b.cards]
+        for h1, h2 in zip(first, second, strict=True):
+            if h1.name in ("WCSDVARR", "D2IMARR"):
+                np.testing.assert_array_equal(h1.data, h2.data)
+
+
+def test_identity_keywords_name_this_solution(written):
     with fits.open(written["dst"]) as out:
-        for label, gw in written["exposure"].wcs.items():
-            region = out["SCI", int(label[-1])].header["S_REGION"].split()
-            assert region[:2] == ["POLYGON", "ICRS"]
-            corners = np.array(region[2:], dtype=float).reshape(-1, 2)
-            np.testing.assert_allclose(corners, gw.footprint(), atol=1e-7)
+        h = out[0].header
+        tag = "bellini2011_F606W" if written["solution"] is None else h["IDCTAB"][:-9]
+        if written["solution"] is not None:  # another solution never takes the name
+            assert re.fullmatch(r"wg[0-9a-f]{9}_F606W", tag)
+        assert h["IDCTAB"] == f"{tag}_idc.fits"
+        assert h["NPOLFILE"] == f"{tag}_npl.fits" and h["D2IMFILE"] == f"{tag}_d2i.fits"
+        assert h["SIPNAME"] == f"ibc301qrq_{tag}"
+        assert h["DISTNAME"] == f"ibc301qrq_{tag}-{tag}-{tag}"
+        assert out["SCI", 1].header["IDCTAB"] == h["IDCTAB"]
+
+
+def test_source_unchanged(written):
+    assert hashlib.sha256(written["src"].read_bytes()).hexdigest() == written["before"]
+
+
+def test_s_region_updated_where_the_source_has_one(tmp_path):
+    """A pipeline file's S_REGION follows the new WCS; none is added where there was none
+    (a drizzled product would inherit a chip's footprint from the first input)."""
+    with fits.open(DATA) as hl:
+        copy = fits.HDUList([h.copy() for h in hl])
+    copy["SCI", 1].header["S_REGION"] = "POLYGON ICRS 0 0 1 0 1 1"
+    copy.writeto(tmp_path / "s_flc.fits")
+    result = wfc3gwcs.update_fits(tmp_path / "s_flc.fits", tmp_path / "o.fits")
+    with fits.open(tmp_path / "o.fits") as out:
+        region = out["SCI", 1].header["S_REGION"].split()
+        assert region[:2] == ["POLYGON", "ICRS"]
+        corners = np.array(region[2:], dtype=float).reshape(-1, 2)
+        np.testing.assert_allclose(corners, result.exposure.wcs["SCI,1"].footprint(),
+                                   atol=1e-7)
+        assert "S_REGION" not in out["SCI", 2].header
 
 
 def test_refuses_to_overwrite_and_leaves_no_partial_file(tmp_path):

@@ -27,6 +27,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
              "wcs_from_fits"),
     ".wcs.export": ("to_fits_sip",),
     ".wcs.update": ("fits_wcs_extensions", "update_fits"),
+    ".wcs.restore": ("restore_fits", "restore_wcs"),
 }
 _MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
 
@@ -54,6 +55,7 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
         wcs_from_fits,
     )
     from .wcs.export import to_fits_sip
+    from .wcs.restore import restore_fits, restore_wcs
     from .wcs.update import fits_wcs_extensions, update_fits
 
 
@@ -117,6 +119,8 @@ __all__ = [
     "import_gc_images",
     "load",
     "pixel_area_map",
+    "restore_fits",
+    "restore_wcs",
     "save",
     "self_calibrate",
     "solution_model",

@@ -286,8 +286,9 @@ def apply_headerlet(hdulist: fits.HDUList, headerlet: fits.HDUList,
                     header.remove(k, ignore_missing=True)
             for card in _wcs_cards(targets[label].header, " "):
                 header.append(card)
-            if "IDCTAB" in header and "IDCTAB" in headerlet[0].header:
-                header["IDCTAB"] = headerlet[0].header["IDCTAB"]
+            for k in REFERENCE_KEYWORDS:  # where the SCI header repeats the primary's
+                if k in header and k in headerlet[0].header:
+                    header[k] = headerlet[0].header[k]
             for alt in alternates:
                 cards = {c.keyword: c for c in _wcs_cards(_target(alt, label).header, " ")
                          if _LINEAR_KEY.match(c.keyword)}

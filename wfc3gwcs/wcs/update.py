@@ -38,6 +38,7 @@ from astropy.wcs import FITSFixedWarning
 from .fits import ExposureWCS, PathOrHDUList, _open, chip_solution, wcs_from_exposure
 from .headerlet import (
     HDRLET,
+    REFERENCE_KEYWORDS,
     find_headerlets,
     headerlet_hdu,
     make_headerlet,
@@ -102,12 +103,12 @@ class FitsWriteback:
         """
         from .. import __version__
 
-        out = fits.HDUList()
+        out, kept = fits.HDUList(), []
         for hdu in hdulist:
             if hdu.name in ("WCSDVARR", "D2IMARR"):
                 continue
             if isinstance(hdu, fits.hdu.base.NonstandardExtHDU):
-                out.append(hdu)  # headerlets: astropy's copy() of these drops their data
+                kept.append(hdu)  # headerlets: astropy's copy() of these drops their data
                 continue
             label = f"{hdu.name},{hdu.ver}"
             new = hdu.copy()
@@ -123,7 +124,8 @@ class FitsWriteback:
                             f" {', '.join(self.headers)} replaced by the Bellini et al."
                             f" (2011) solution (TAN-SIP + look-up tables); previous WCS in"
                             f" headerlet {self.archive!r}")
-        out.extend(self.extensions)
+        out.extend(self.extensions)  # the tables, then the headerlets, as stwcs orders them
+        out.extend(kept)
         n = sum(1 for h in out if h.name == HDRLET)
         out.extend(headerlet_hdu(h, n + k) for k, h in enumerate(self.headerlets, start=1))
         if "NEXTEND" in primary:
@@ -281,8 +283,10 @@ def _chip_header(old: fits.Header, wcs_header: fits.Header, report: ChipFitsWCS,
         old_cd = FitsWCS(old).pixel_scale_matrix
     for key, (value, comment) in hst_terms(old, old_cd, cd).items():
         new.set(key, value, comment)
-    if "IDCTAB" in new:  # the SCI headers of some files repeat the primary's
-        new["IDCTAB"] = primary["IDCTAB"]
+    for key in REFERENCE_KEYWORDS:  # SCI headers (stwcs's restores) may repeat them
+        if key in new:
+            new[key] = primary[key]
+    new.remove("HDRNAME", ignore_missing=True)  # the headerlet the old WCS came from
     return new
 
 
