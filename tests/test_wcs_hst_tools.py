@@ -153,3 +153,29 @@ def test_astrodrizzle_product_header_puts_the_stars_where_they_are(tmp_path, mon
     ok = np.isfinite(dx)
     assert ok.sum() > 300
     assert np.sqrt(np.mean(dx[ok] ** 2 + dy[ok] ** 2)) <= 0.02
+
+
+def test_cli_update_then_restore_gives_the_source_wcs_back(tmp_path):
+    import subprocess
+    import sys
+
+    image = tmp_path / "ibc301qrq_flc.fits"
+    image.write_bytes(DATA.read_bytes())
+    run = [sys.executable, "-m", "wfc3gwcs"]
+    up = subprocess.run([*run, "update", str(image), "-o", str(tmp_path / "u.fits")],
+                        capture_output=True, text=True, timeout=300)
+    assert up.returncode == 0, up.stderr
+    assert "headerlet 'IDC_v5r1512gi'" in up.stdout
+    back = subprocess.run([*run, "restore", str(tmp_path / "u.fits"), "-o",
+                           str(tmp_path / "r.fits")], capture_output=True, text=True,
+                          timeout=300)
+    assert back.returncode == 0, back.stderr
+    x, y = _grid(31.7)
+    with fits.open(DATA) as src, fits.open(tmp_path / "r.fits") as r:
+        for v in (1, 2):
+            np.testing.assert_array_equal(WCS(src["SCI", v].header, src).all_pix2world(x, y, 0),
+                                          WCS(r["SCI", v].header, r).all_pix2world(x, y, 0))
+    bad = subprocess.run([*run, "restore", str(image), "-o", str(tmp_path / "n.fits")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode != 0 and "WGARCHIV" in bad.stderr
+    assert not (tmp_path / "n.fits").exists()

@@ -13,7 +13,8 @@ import sys
 from collections.abc import Sequence
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "update", "plot")
+COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "update", "restore",
+                             "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,45 @@
+"""``wfc3gwcs restore``: write copies of written-back images with their previous WCS again.
+
+The WCS that ``wfc3gwcs update`` replaced is kept in the file as a headerlet; this puts it
+back as the primary WCS (its SIP and look-up tables too). The inputs are never modified.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..wcs.restore import restore_fits
+from ._many import exit_code, images, run_many, stem
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "restore", help="write a copy of an updated image with its previous WCS restored",
+        description=("Write a copy of each image written by 'wfc3gwcs update' whose primary"
+                     " WCS is the one that update replaced (kept in the file as a stwcs"
+                     " headerlet), or the headerlet --hdrname. The input is never modified."),
+    )
+    p.add_argument("image", nargs="+", help="file(s) written by 'wfc3gwcs update', or globs")
+    p.add_argument("-o", "--output", type=Path,
+                   help="output file (one image only; default IMAGE stem + '_restored.fits')")
+    p.add_argument("--hdrname", help="HDRNAME of the headerlet to restore (default: the WCS"
+                                     " the last 'wfc3gwcs update' replaced)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress line on stderr (default: on a terminal with 5+ images)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    paths = images(args)
+
+    def one(image: Path):
+        if not image.is_file():
+            raise FileNotFoundError(f"no such file: {image}")
+        out = args.output or image.parent / f"{stem(image)}_restored.fits"
+        name = restore_fits(image, out, hdrname=args.hdrname, overwrite=args.overwrite)
+        print(f"wfc3gwcs restore: {image.name} -> {out} (WCS {name!r})")
+        return out
+
+    return exit_code(run_many("restore", one, paths, args.progress))
