@@ -31,6 +31,12 @@ DATA = Path(bundled_exposure_path())
 TAG = "bellini2011_F606W"
 
 
+@pytest.fixture(autouse=True)
+def _own_directory(tmp_path, monkeypatch):
+    """stwcs writes headerlet.log into the working directory: keep it out of the tree."""
+    monkeypatch.chdir(tmp_path)
+
+
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     d = tmp_path_factory.mktemp("hst")
@@ -128,13 +134,12 @@ def test_updatewcs_refuses_rather_than_replacing_the_solution(written, tmp_path)
         assert sum(h.name == "WCSDVARR" for h in hl) == 4
 
 
-def test_astrodrizzle_product_header_puts_the_stars_where_they_are(tmp_path, monkeypatch):
+def test_astrodrizzle_product_header_puts_the_stars_where_they_are(tmp_path):
     pytest.importorskip("drizzlepac", reason="drizzlepac: pip install '.[drizzlepac]'")
     from drizzlepac import astrodrizzle
 
     from wfc3gwcs.testing.exposures import centroids, synthetic_exposure
 
-    monkeypatch.chdir(tmp_path)
     truth = synthetic_exposure(tmp_path / "syn_flc.fits", n_stars=300)
     wfc3gwcs.update_fits(tmp_path / "syn_flc.fits", tmp_path / "in_flc.fits")
     with warnings.catch_warnings():
