@@ -41,9 +41,11 @@ HDRLET = "HDRLET"
 #: Primary-header keywords naming an exposure's distortion model (stwcs's list).
 REFERENCE_KEYWORDS: tuple[str, ...] = ("NPOLFILE", "IDCTAB", "D2IMFILE", "SIPNAME", "DISTNAME")
 
-# The linear part of a WCS, which alternates have too (``name + key``).
+# The linear part of a WCS and the figures of its fit, which alternates have too
+# (``name + key``; stwcs's ``RMS_RA``/``NMATCH``... of an alignment).
 _LINEAR = (r"WCSAXES|WCSNAME|CRPIX\d|CRVAL\d|CDELT\d|CTYPE\d|CUNIT\d|CROTA\d|CD\d_\d|PC\d_\d"
-           r"|PV\d_\d+|PS\d_\d+|LONPOLE|LATPOLE|RADESYS|RESTFRQ|RESTWAV")
+           r"|PV\d_\d+|PS\d_\d+|LONPOLE|LATPOLE|RADESYS|RESTFRQ|RESTWAV|MJDREF"
+           r"|CRDER\d|CSYER\d|RMS_RA|RMS_DEC|NMATCH|CATALOG|FITNAME")
 _LINEAR_KEY = re.compile(rf"^({_LINEAR})$")
 # An alternate's own copy of a SIP polynomial (``A_3_1B``: an old stwcs convention that no
 # reader applies), archived and removed with that alternate.
@@ -281,11 +283,11 @@ def apply_headerlet(hdulist: fits.HDUList, headerlet: fits.HDUList,
         if label in targets:
             keys = "".join(str(a[0].header.get("ALTKEYS", "")) for a in alternates)
             header = remove_wcs(hdu.header, keys)
-            for k in ("ORIENTAT", "S_REGION"):
-                if k in targets[label].header:
-                    header.remove(k, ignore_missing=True)
             for card in _wcs_cards(targets[label].header, " "):
-                header.append(card)
+                if _EXTRA_KEY.match(card.keyword) and card.keyword in header:
+                    header[card.keyword] = (card.value, card.comment)  # where it was
+                else:
+                    header.append(card)
             for k in REFERENCE_KEYWORDS:  # where the SCI header repeats the primary's
                 if k in header and k in headerlet[0].header:
                     header[k] = headerlet[0].header[k]
