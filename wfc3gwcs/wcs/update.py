@@ -36,6 +36,7 @@ from astropy.wcs import WCS as FitsWCS
 from astropy.wcs import FITSFixedWarning
 
 from .fits import ExposureWCS, PathOrHDUList, _open, chip_solution, wcs_from_exposure
+from .fits_reuse import reused_fits_wcs
 from .headerlet import (
     HDRLET,
     REFERENCE_KEYWORDS,
@@ -182,7 +183,7 @@ def _archive(hdulist: fits.HDUList, sci_exts: list[tuple[str, int]]
         same = next((h for h, (c, _) in linear.items() if c == mine
                      and (h == name or h.startswith(f"{name}_"))), None)
         if same is None:
-            same = name if name not in linear and name not in existing else f"{name}_{key}"
+            same = name if name not in linear else f"{name}_{key}"
             if same not in existing:
                 new[same] = make_headerlet(hdulist, sci_exts, hdrname=same, key=key,
                                            descrip=f"alternate WCS {key} (wfc3gwcs update)")
@@ -198,7 +199,8 @@ def _archive(hdulist: fits.HDUList, sci_exts: list[tuple[str, int]]
 
 def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEFAULT_WCSNAME,
                         exposure: ExposureWCS | None = None, table_step: int | None = None,
-                        tables: bool | str = "auto", **kwargs) -> FitsWriteback:
+                        tables: bool | str = "auto", reuse: bool = True,
+                        **kwargs) -> FitsWriteback:
     """Return the new SCI headers and look-up-table extensions of ``src``, in memory.
 
     Parameters
@@ -214,6 +216,11 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
         ``wcs_from_exposure(src, solution=solution, **kwargs)``.
     table_step, tables
         See :func:`wfc3gwcs.wcs.lookup.fits_approximation`.
+    reuse : bool
+        Take each chip's SIP and look-up tables from the approximation fitted once per
+        solution, chip and image geometry in this process and move it to the exposure's
+        pointing through ``CRVAL`` and ``CD`` (:mod:`wfc3gwcs.wcs.fits_reuse`; checked,
+        else fitted afresh). ``False``: fit every chip (slow: ~1.5 s a chip).
     **kwargs
         Passed to :func:`wcs_from_exposure` (``fix_scale``, ``filter``, ...).
 
@@ -239,7 +246,8 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
         for k, (label, w) in enumerate(exposure.wcs.items()):
             chip = exposure.chips[label]
             solutions[chip.chip] = chip_solution(chip, solution)
-            report = wcs_to_fits(w, solution=solutions[chip.chip], **approx_kw)
+            to_fits = reused_fits_wcs if reuse else wcs_to_fits
+            report = to_fits(w, solution=solutions[chip.chip], **approx_kw)
             wcs_headers[label], chip_exts = report.header_and_extensions(
                 first_extver=2 * k + 1)
             reports[label] = report
@@ -347,7 +355,7 @@ def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None
     dst : str or os.PathLike
         The file to write (``.gz`` is compressed). Written to a temporary file in its
         directory, fsynced, then renamed into place: a failure leaves no partial file.
-    solution, wcsname, exposure, **kwargs
+    solution, wcsname, exposure, reuse, **kwargs
         See :func:`fits_wcs_extensions`.
     overwrite : bool
         Replace an existing ``dst`` (default False: ``FileExistsError``).
