@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from astropy.io import fits
 
-__all__ = ["centroids", "synthetic_exposure"]
+__all__ = ["centroids", "repointed_exposure", "synthetic_exposure"]
 
 #: Full-chip geometry of WFC3/UVIS, ``(ny, nx)``.
 FULL_CHIP: tuple[int, int] = (2051, 4096)
@@ -85,3 +85,36 @@ def centroids(image: np.ndarray, x: np.ndarray, y: np.ndarray, *, half: int = 5,
         dx[k] = ix + (stamp * xx).sum() / stamp.sum() - xi
         dy[k] = iy + (stamp * yy).sum() / stamp.sum() - yi
     return dx, dy
+
+
+def repointed_exposure(path: Path, *, ra: float, dec: float, rotation: float = 0.0,
+                       filter: str | None = None) -> Path:
+    """Write the bundled header (10 x 10 data) pointed elsewhere and in another filter.
+
+    Each SCI extension's primary WCS is replaced by the TAN-SIP (no tables) of this
+    package's WCS for the pointing ``(ra, dec, rotation)`` (the meta frame's tangent point
+    and orientation, degrees): a consistent two-chip header anywhere on the sky.
+    """
+    from ..wcs import Pointing, bundled_exposure_path
+    from ..wcs.headerlet import remove_wcs
+    from ..wcs.lookup import chip_fits_wcs
+
+    pointing = Pointing(ra, dec, rotation)
+    with fits.open(bundled_exposure_path()) as src:
+        out = fits.HDUList([h.copy() for h in src])
+    if filter is not None:
+        out[0].header["FILTER"] = filter
+    band = str(out[0].header["FILTER"]).strip()
+    for hdu in out:
+        if hdu.name != "SCI":
+            continue
+        chip = 2 if hdu.header["CCDCHIP"] == 1 else 1
+        cards, _ = chip_fits_wcs(band, chip, pointing, tables=False).header_and_extensions()
+        header = remove_wcs(hdu.header)
+        for card in cards.cards:
+            if not card.keyword.startswith("DPERR"):
+                header.set(card.keyword, card.value, card.comment)
+        header["WCSNAME"] = f"TEST-{ra:g}-{dec:g}"
+        hdu.header = header
+    out.writeto(path)
+    return path

@@ -141,15 +141,30 @@ def _progress_line(done: int, total: int, name: str, failed: int, t0: float) -> 
             f" ~{eta:.0f}s left: {os.path.basename(name)[:40]}")
 
 
-def run_batch(func: Callable[[Any], Any], inputs: str | os.PathLike | Sequence[Any], *,
-              progress: bool | None = None, what: str = "wfc3gwcs",
-              stream=None) -> BatchResult:
+class _Unary:
+    """``func(item)`` called as a task ``(item, shared)`` (picklable if ``func`` is)."""
+
+    def __init__(self, func: Callable[[Any], Any]) -> None:
+        self.func = func
+
+    def __call__(self, item: Any, shared: Any) -> Any:
+        return self.func(item)
+
+
+_NOTHING = object()
+
+
+def run_batch(func: Callable[..., Any], inputs: str | os.PathLike | Sequence[Any], *,
+              progress: bool | None = None, what: str = "wfc3gwcs", stream=None,
+              scheduler: Any = "sync", jobs: int | None = None,
+              shared: Any = _NOTHING) -> BatchResult:
     """Apply ``func`` to every file of ``inputs``; one :class:`FileResult` per file.
 
     Parameters
     ----------
     func : callable
-        Called with each file (path or HDUList); its return value is kept.
+        Called with each file (path or HDUList), and with ``shared`` if that is given; its
+        return value is kept. A module-level function for ``"processes"`` or a cluster.
     inputs : str, path-like or sequence
         A glob pattern, a file, or a list of files/patterns (see :func:`expand_inputs`).
     progress : bool, optional
@@ -159,30 +174,40 @@ def run_batch(func: Callable[[Any], Any], inputs: str | os.PathLike | Sequence[A
         Name shown on the progress line.
     stream : file, optional
         Where progress goes (default ``sys.stderr``).
+    scheduler : {"sync", "threads", "processes"} or dask.distributed.Client
+        Where the files are processed (:mod:`wfc3gwcs.scheduling`); default here.
+    jobs : int, optional
+        Threads or worker processes (default: the cores available).
+    shared : object, optional
+        A second argument of every call (a solution), sent once to each worker.
 
     Returns
     -------
     BatchResult
-        Exceptions (``Exception`` subclasses) are caught per file; ``KeyboardInterrupt``
-        stops the run.
+        In input order. Exceptions (``Exception`` subclasses) are caught per file, a
+        worker process that dies fails only its file; ``KeyboardInterrupt`` stops the run.
     """
+    from ..scheduling import completed
+
     items = expand_inputs(inputs)
     stream = sys.stderr if stream is None else stream
     if progress is None:
         progress = len(items) >= PROGRESS_MIN_FILES and getattr(stream, "isatty", bool)()
-    results = BatchResult()
-    t0 = time.monotonic()
-    for i, item in enumerate(items):
-        name = _name(item, i)
-        start = time.monotonic()
-        try:
-            results.append(FileResult(name, value=func(item)))
-        except Exception as exc:  # reported per file, the batch goes on
-            results.append(FileResult(name, error=exc))
-        results[-1].seconds = time.monotonic() - start
+    task = _Unary(func) if shared is _NOTHING else func
+    names = [_name(item, i) for i, item in enumerate(items)]
+    slots: list[FileResult | None] = [None] * len(items)
+    t0, failed = time.monotonic(), 0
+    for done, outcome in enumerate(completed(task, items, scheduler=scheduler, jobs=jobs,
+                                             shared=None if shared is _NOTHING else shared),
+                                   start=1):
+        name = names[outcome.index]
+        slots[outcome.index] = FileResult(name, value=outcome.value, error=outcome.error,
+                                          seconds=outcome.seconds)
+        failed += outcome.error is not None
         if progress:
-            stream.write(_progress_line(i + 1, len(items), name, len(results.failed), t0))
+            stream.write(_progress_line(done, len(items), name, failed, t0))
             stream.flush()
+    results = BatchResult(r for r in slots if r is not None)
     if progress:
         stream.write(f"\n{what}: {results.summary()}\n")
         stream.flush()

@@ -17,6 +17,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from importlib import resources
+from typing import Any
 
 import numpy as np
 from astropy.io import fits
@@ -434,13 +435,17 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
                       filter: str | None = None, use_nearest_filter: bool = False,
                       pointing: Pointing | None = None, solution: SolutionLike = None,
                       bad_fit: str = "raise",
-                      progress: bool | None = None):
+                      progress: bool | None = None, scheduler: Any = "sync",
+                      jobs: int | None = None):
     """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure (or of many).
 
     Given a list of files or a glob pattern (``"data/*_flc.fits"``) instead of one file,
     returns a :class:`~wfc3gwcs.wcs.batch.BatchResult`: one entry per file, in order, each
     with its :class:`ExposureWCS` or the error that stopped it (the other files go on); a
     progress line goes to stderr on long runs (``progress``: True/False forces it on/off).
+    ``scheduler`` (``"sync"``, ``"threads"``, ``"processes"`` or a
+    ``dask.distributed.Client``, see :mod:`wfc3gwcs.scheduling`) and ``jobs`` say where
+    the files are processed; the solution goes to each worker once.
 
     One pointing is fitted jointly to all SCI extensions (see :func:`fit_exposure_pointing`)
     unless ``pointing`` is given, in which case the fit is still computed for the report but
@@ -462,13 +467,12 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
 
     solution = solutions_by_chip(solution)  # read an ASDF file once, check consistency
     if is_many(path_or_hdulist):
-        return run_batch(
-            lambda item: wcs_from_exposure(item, fix_scale=fix_scale, step=step,
-                                           reference=reference, filter=filter,
-                                           use_nearest_filter=use_nearest_filter,
-                                           pointing=pointing, solution=solution,
-                                           bad_fit=bad_fit),
-            path_or_hdulist, progress=progress, what="wcs_from_exposure")
+        options = {"fix_scale": fix_scale, "step": step, "reference": reference,
+                   "filter": filter, "use_nearest_filter": use_nearest_filter,
+                   "pointing": pointing, "solution": solution, "bad_fit": bad_fit}
+        return run_batch(_exposure_task, path_or_hdulist, progress=progress,
+                         what="wcs_from_exposure", scheduler=scheduler, jobs=jobs,
+                         shared=options)
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
         source = os.fspath(path_or_hdulist)
@@ -495,6 +499,11 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
         log.info(n)
     return ExposureWCS(wcs=out, chips={c.label: c for c in chips}, fit=fit, source=source,
                        notes=notes)
+
+
+def _exposure_task(item: PathOrHDUList, options: dict) -> ExposureWCS:
+    """One file of a batch (a module-level function: it runs in worker processes too)."""
+    return wcs_from_exposure(item, **options)
 
 
 def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),

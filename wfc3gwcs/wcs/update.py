@@ -24,11 +24,13 @@ opened read-only and never modified.
 from __future__ import annotations
 
 import gzip
+import logging
 import os
 import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from astropy.io import fits
@@ -48,7 +50,10 @@ from .headerlet import (
 from .identity import hst_terms, identity_keywords, solution_tag
 from .lookup import ChipFitsWCS, wcs_to_fits
 
-__all__ = ["DEFAULT_WCSNAME", "FitsWriteback", "fits_wcs_extensions", "update_fits"]
+log = logging.getLogger(__name__)
+
+__all__ = ["DEFAULT_WCSNAME", "FitsWriteback", "UpdatedFile", "fits_wcs_extensions",
+           "is_written_back", "update_fits"]
 
 #: WCSNAME given to the new primary WCS unless ``wcsname=`` says otherwise.
 DEFAULT_WCSNAME: str = "WFC3GWCS-BELLINI2011"
@@ -343,10 +348,109 @@ def _write_atomic(hdulist: fits.HDUList, dst: Path, overwrite: bool) -> None:
                  hint="pass overwrite=True (command line: --overwrite)")
 
 
-def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None,
+@dataclass(frozen=True)
+class UpdatedFile:
+    """What a batch write-back did with one file (small: a batch keeps one per file).
+
+    Attributes
+    ----------
+    path : str
+        The file written (or found valid and skipped).
+    archive : str
+        ``HDRNAME`` of the headerlet holding the previous WCS.
+    errors : dict
+        ``{"SCI,1": (rms_px, max_px, max_all_px), ...}``: the approximation's error
+        (farther than 1 px from a line: rms and max; max next to the lines).
+    skipped : bool
+        The output existed and was a complete write-back (``skip_existing``).
+    """
+
+    path: str
+    archive: str
+    errors: dict
+    skipped: bool = False
+
+
+def is_written_back(path: str | os.PathLike) -> bool:
+    """True if ``path`` is a complete file written by ``update_fits`` (every SCI extension
+    carries its figures and the headerlet it names is there)."""
+    from .checks import open_complete
+
+    try:
+        hdulist, _ = open_complete(path)
+    except Exception:
+        return False
+    with hdulist:
+        primary = hdulist[0].header
+        if "WFC3GWCS" not in primary or "WGARCHIV" not in primary:
+            return False
+        if primary["WGARCHIV"] not in find_headerlets(hdulist):
+            return False
+        sci = [h for h in hdulist if h.name == "SCI"]
+        return bool(sci) and all("DPERRFMX" in h.header for h in sci)
+
+
+def _written_summary(path: str | os.PathLike) -> UpdatedFile:
+    with fits.open(path) as hl:
+        errors = {f"SCI,{h.ver}": (h.header["DPERRFRM"], h.header["DPERRFMX"],
+                                   h.header["DPERRMAX"]) for h in hl if h.name == "SCI"}
+        return UpdatedFile(os.fspath(path), str(hl[0].header["WGARCHIV"]), errors, True)
+
+
+def _update_task(src: str, options: dict) -> UpdatedFile:
+    """One file of a batch write-back (module level: it runs in worker processes too)."""
+    options = dict(options)
+    dst = Path(options.pop("output_dir")) / Path(src).name
+    if options.pop("skip_existing") and dst.exists():
+        if is_written_back(dst):
+            return _written_summary(dst)
+        log.warning("%s is not a complete write-back (an interrupted run?); writing it"
+                    " again", dst)
+        options["overwrite"] = True
+    result = update_fits(src, dst, **options)
+    return UpdatedFile(os.fspath(dst), result.archive,
+                       {k: (r.rms_px, r.max_px, r.max_all_px)
+                        for k, r in result.reports.items()})
+
+
+def _update_many(sources, output_dir, *, scheduler, jobs, progress, skip_existing, **options):
+    from .batch import expand_inputs, run_batch
+
+    output_dir = Path(output_dir)
+    if not output_dir.is_dir():
+        raise NotADirectoryError(f"{output_dir}: for many images the output is a directory,"
+                                 " and it does not exist")
+    items = [os.fspath(i) for i in expand_inputs(sources)]
+    names: dict[str, str] = {}
+    for item in items:
+        name = Path(item).name
+        if name in names:
+            raise ValueError(f"{names[name]!r} and {item!r} would both be written as"
+                             f" {output_dir / name}")
+        names[name] = item
+        if (output_dir / name).resolve() == Path(item).resolve():
+            raise ValueError(f"the output of {item} is the input: the source is never"
+                             " modified; give another output directory")
+    shared = {"output_dir": os.fspath(output_dir), "skip_existing": skip_existing, **options}
+    return run_batch(_update_task, items, progress=progress, what="update_fits",
+                     scheduler=scheduler, jobs=jobs, shared=shared)
+
+
+def update_fits(src, dst: str | os.PathLike, *, solution=None,
                 wcsname: str = DEFAULT_WCSNAME, overwrite: bool = False,
-                exposure: ExposureWCS | None = None, **kwargs) -> FitsWriteback:
+                exposure: ExposureWCS | None = None, scheduler: Any = "sync",
+                jobs: int | None = None, skip_existing: bool = False,
+                progress: bool | None = None, **kwargs):
     """Write a copy of ``src`` whose SCI extensions carry this package's WCS.
+
+    Given many images (a list or a glob pattern) ``dst`` is a directory: each copy keeps
+    its input's file name there, and a :class:`~wfc3gwcs.wcs.batch.BatchResult` of
+    :class:`UpdatedFile` is returned, in input order, one bad file never stopping the
+    others. ``scheduler`` (``"sync"``, ``"threads"``, ``"processes"`` or a
+    ``dask.distributed.Client``, see :mod:`wfc3gwcs.scheduling`) and ``jobs`` say where
+    they are processed; ``skip_existing=True`` leaves an output that is already a complete
+    write-back (:func:`is_written_back`) and writes again one that is not, so an
+    interrupted run resumes.
 
     Parameters
     ----------
@@ -362,8 +466,9 @@ def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None
 
     Returns
     -------
-    FitsWriteback
-        What was written, with each chip's measured error.
+    FitsWriteback or BatchResult
+        What was written, with each chip's measured error (many images: a BatchResult of
+        :class:`UpdatedFile`).
 
     Notes
     -----
@@ -374,6 +479,15 @@ def update_fits(src: str | os.PathLike, dst: str | os.PathLike, *, solution=None
     ``headerlet.restore_from_headerlet``) writes it back. Drizzle the result with
     drizzlepac's ``updatewcs=False`` (``docs/drizzling.md``).
     """
+    from ..solutions import solutions_by_chip
+    from .batch import is_many
+
+    if is_many(src):
+        if exposure is not None:
+            raise ValueError("exposure= is one exposure's WCS; it cannot go with many images")
+        return _update_many(src, dst, scheduler=scheduler, jobs=jobs, progress=progress,
+                            skip_existing=skip_existing, overwrite=overwrite,
+                            solution=solutions_by_chip(solution), wcsname=wcsname, **kwargs)
     src, dst = Path(src), Path(dst)
     if not src.is_file():
         raise FileNotFoundError(f"no such file: {src}")
