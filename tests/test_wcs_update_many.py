@@ -146,3 +146,27 @@ def test_many_needs_an_output_directory(archive, tmp_path):
         wfc3gwcs.update_fits(paths, tmp_path / "nope")
     with pytest.raises(ValueError, match="is the input"):
         wfc3gwcs.update_fits(paths, paths[0].parent)
+
+
+def test_cli_update_on_two_workers_then_resumes(archive, tmp_path):
+    import subprocess
+    import sys
+
+    paths = archive
+    out = tmp_path / "out"
+    out.mkdir()
+    pattern = str(paths[0].parent / "e*_flc.fits")
+    run = [sys.executable, "-m", "wfc3gwcs", "update", pattern, "--output-dir", str(out)]
+    first = subprocess.run([*run, "--jobs", "2"], capture_output=True, text=True,
+                           timeout=600)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count("previous WCS kept as headerlet") == len(paths)
+    names = [p.name.replace("_flc.fits", "_flc_gwcs.fits") for p in paths]
+    assert sorted(p.name for p in out.iterdir()) == sorted(names)
+    again = subprocess.run([*run, "--skip-existing"], capture_output=True, text=True,
+                           timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.count("skipped") == len(paths)
+    refused = subprocess.run([*run, "--jobs", "0"], capture_output=True, text=True,
+                             timeout=600)
+    assert refused.returncode != 0 and "--jobs must be >= 1, got 0" in refused.stderr

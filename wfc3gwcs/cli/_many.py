@@ -51,12 +51,61 @@ def images(args: argparse.Namespace) -> list[Path]:
     return paths
 
 
-def run_many(command: str, func, paths: list[Path], progress: bool | None) -> BatchResult:
-    """Run ``func`` on each image; print each failure; return the results."""
-    results = run_batch(func, paths, progress=progress, what=f"wfc3gwcs {command}")
-    for r in results.failed:
-        message = cli_wording(str(r.error), command)
-        print(f"wfc3gwcs {command}: {r.source}: error: {message}", file=sys.stderr)
+def add_batch_arguments(p: argparse.ArgumentParser) -> None:
+    """Register ``--jobs``, ``--scheduler`` and ``--skip-existing`` (for many images)."""
+    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
+                   help="process the images in N worker processes (default 1: here)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a dask.distributed cluster: its scheduler's address"
+                        " (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--skip-existing", action="store_true",
+                   help="leave outputs that are already complete (resume a run)")
+
+
+def _captured(image: Path, shared: tuple):
+    """Run ``one(image, args, solution)`` and return ``(value, what it printed)``."""
+    import contextlib
+    import io
+
+    one, args, solution = shared
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        value = one(image, args, solution)
+    return value, text.getvalue()
+
+
+def run_many(command: str, one, paths: list[Path], args: argparse.Namespace,
+             solution=None) -> BatchResult:
+    """Run ``one(image, args, solution)`` on each image (a module-level function), here or
+    on ``--jobs`` worker processes or a ``--scheduler`` cluster; print each image's report
+    in input order, each failure, and a summary line."""
+    jobs = getattr(args, "jobs", 1)
+    if jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {jobs}")
+    address = getattr(args, "scheduler", None)
+    client = None
+    if address:
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise ValueError("--scheduler needs dask.distributed: pip install"
+                             " 'wfc3gwcs[dask]'") from exc
+        client = Client(address)
+    scheduler = client or ("processes" if jobs > 1 and len(paths) > 1 else "sync")
+    try:
+        results = run_batch(_captured, paths, progress=args.progress,
+                            what=f"wfc3gwcs {command}", scheduler=scheduler, jobs=jobs,
+                            shared=(one, args, solution))
+    finally:
+        if client is not None:
+            client.close()
+    for r in results:
+        if r.ok:
+            r.value, text = r.value
+            print(text, end="")
+        else:
+            message = cli_wording(str(r.error), command)
+            print(f"wfc3gwcs {command}: {r.source}: error: {message}", file=sys.stderr)
     if len(results) > 1:
         print(f"wfc3gwcs {command}: {results.summary().splitlines()[0]}")
     return results

@@ -24,7 +24,15 @@ from .. import __version__
 from .._atomic import atomic_write
 from ..asdf.files import META_KEY, wcs_metadata
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
-from ._many import add_solution_argument, exit_code, images, load_solution, run_many, stem
+from ._many import (
+    add_batch_arguments,
+    add_solution_argument,
+    exit_code,
+    images,
+    load_solution,
+    run_many,
+    stem,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -60,6 +68,7 @@ def add_parser(subparsers) -> None:
                         " evaluate the WCSs (world_to_pixel to 1e-3 px beyond 1 px of a"
                         " lithographic line; see docs/asdf.md); wfc3gwcs loads the exact"
                         " WCSs back")
+    add_batch_arguments(p)
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: on a terminal with 5+ images)")
     p.set_defaults(func=run)
@@ -81,8 +90,20 @@ def run(args: argparse.Namespace) -> int:
     solution = load_solution(args)
     if args.output_dir is not None and not args.output_dir.is_dir():
         raise FileNotFoundError(f"--output-dir {args.output_dir}: no such directory")
-    return exit_code(run_many("attach", lambda image: attach_one(image, args, solution),
-                              paths, args.progress))
+    return exit_code(run_many("attach", attach_one, paths, args, solution))
+
+
+def _complete(output: Path) -> bool:
+    """True if ``output`` is an ASDF file this command wrote, complete."""
+    if not output.is_file():
+        return False
+    try:
+        import asdf
+
+        with asdf.open(output, lazy_load=False) as af:
+            return "wcs" in af.tree and "pointing_fit" in af.tree
+    except Exception:
+        return False
 
 
 def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
@@ -94,6 +115,9 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
         output = args.output_dir / output.name
     if output.resolve() == image.resolve():
         raise ValueError("the output must not be the input image")
+    if getattr(args, "skip_existing", False) and _complete(output):
+        print(f"wfc3gwcs attach: {image.name}: {output} is complete; skipped")
+        return output
     exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
                                  filter=args.filter, use_nearest_filter=args.nearest_filter,
                                  solution=solution,
@@ -117,7 +141,8 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
         if solution is not None:
             tree["solution_used"] = {str(c): portable.solution_metadata(s)
                                      for c, s in solution.items()}
-    write_tree(tree, output, overwrite=args.overwrite)
+    # with --skip-existing an incomplete output (an interrupted run) is written again
+    write_tree(tree, output, overwrite=args.overwrite or getattr(args, "skip_existing", False))
     print(f"wfc3gwcs attach: {image.name}: {len(exposure.wcs)} chip(s)"
           f" ({', '.join(exposure.wcs)}), one pointing for all")
     print(f"pointing fit: {exposure.fit.summary()}")

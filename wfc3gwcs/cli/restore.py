@@ -32,14 +32,14 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    paths = images(args)
+    return exit_code(run_many("restore", restore_one, images(args), args))
 
-    def one(image: Path):
-        if not image.is_file():
-            raise FileNotFoundError(f"no such file: {image}")
-        out = args.output or image.parent / f"{stem(image)}_restored.fits"
-        name = restore_fits(image, out, hdrname=args.hdrname, overwrite=args.overwrite)
-        print(f"wfc3gwcs restore: {image.name} -> {out} (WCS {name!r})")
-        return out
 
-    return exit_code(run_many("restore", one, paths, args.progress))
+def restore_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
+    """Write one image's restored copy; return its path."""
+    if not image.is_file():
+        raise FileNotFoundError(f"no such file: {image}")
+    out = args.output or image.parent / f"{stem(image)}_restored.fits"
+    name = restore_fits(image, out, hdrname=args.hdrname, overwrite=args.overwrite)
+    print(f"wfc3gwcs restore: {image.name} -> {out} (WCS {name!r})")
+    return out

@@ -12,7 +12,15 @@ from pathlib import Path
 
 from ..wcs.fits import FIT_STEP
 from ..wcs.update import DEFAULT_WCSNAME, update_fits
-from ._many import add_solution_argument, exit_code, images, load_solution, run_many, stem
+from ._many import (
+    add_batch_arguments,
+    add_solution_argument,
+    exit_code,
+    images,
+    load_solution,
+    run_many,
+    stem,
+)
 
 
 def add_parser(subparsers) -> None:
@@ -39,6 +47,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--nearest-filter", action="store_true",
                    help="if FILTER has no solution, use the nearest filter in wavelength")
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    add_batch_arguments(p)
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress line on stderr (default: on a terminal with 5+ images)")
     p.set_defaults(func=run)
@@ -57,20 +66,28 @@ def run(args: argparse.Namespace) -> int:
     solution = load_solution(args)
     if args.output_dir is not None and not args.output_dir.is_dir():
         raise FileNotFoundError(f"--output-dir {args.output_dir}: no such directory")
+    return exit_code(run_many("update", update_one, paths, args, solution))
 
-    def one(image: Path):
-        if not image.is_file():
-            raise FileNotFoundError(f"no such file: {image}")
-        out = output_for(image, args)
-        if out.exists() and not args.overwrite:
-            raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
-        result = update_fits(image, out, solution=solution, wcsname=args.wcsname,
-                             overwrite=args.overwrite, fix_scale=args.fix_scale,
-                             step=args.step, filter=args.filter,
-                             use_nearest_filter=args.nearest_filter)
-        print(f"wfc3gwcs update: {image.name} -> {out}")
-        for line in result.summary().splitlines():
-            print(f"  {line}")
-        return out
 
-    return exit_code(run_many("update", one, paths, args.progress))
+def update_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
+    """Write one image's copy and print its figures; return the output path."""
+    from ..wcs.update import is_written_back
+
+    if not image.is_file():
+        raise FileNotFoundError(f"no such file: {image}")
+    out = output_for(image, args)
+    overwrite = args.overwrite
+    if args.skip_existing and out.exists():
+        if is_written_back(out):
+            print(f"wfc3gwcs update: {image.name}: {out} is complete; skipped")
+            return out
+        overwrite = True  # an incomplete output of an interrupted run
+    if out.exists() and not overwrite:
+        raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
+    result = update_fits(image, out, solution=solution, wcsname=args.wcsname,
+                         overwrite=overwrite, fix_scale=args.fix_scale, step=args.step,
+                         filter=args.filter, use_nearest_filter=args.nearest_filter)
+    print(f"wfc3gwcs update: {image.name} -> {out}")
+    for line in result.summary().splitlines():
+        print(f"  {line}")
+    return out
