@@ -8,10 +8,18 @@ by nbmake) carry the ``docs`` marker, so ``.ci/run`` runs them as a step of thei
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import numpy as np
 import pytest
 
 import wfc3gwcs
+
+# The write-back keeps its fitted approximations on disk (wfc3gwcs.wcs.fits_reuse): the
+# tests use a folder of their own, so they never read a user's (or an earlier run's) cache;
+# subprocesses inherit it.
+os.environ["WFC3GWCS_CACHE_DIR"] = tempfile.mkdtemp(prefix="wfc3gwcs-test-cache-")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

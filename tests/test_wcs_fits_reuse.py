@@ -100,3 +100,55 @@ def test_refuses_a_wcs_without_its_record():
     with pytest.raises(ValueError, match="F814W"):
         fits_reuse.reused_fits_wcs(build_wcs("F606W", 1, POINTINGS[0]),
                                    solution=bundled_solution("F814W", 1))
+
+
+def _fresh_process_write(directory, cache, name):
+    """update_fits of the bundled header in a new process with the cache folder ``cache``."""
+    import subprocess
+    import sys
+
+    code = ("import wfc3gwcs, sys; from wfc3gwcs.wcs.fits import bundled_exposure_path;"
+            f" wfc3gwcs.update_fits(bundled_exposure_path(), {str(directory / name)!r})")
+    env = {**__import__("os").environ, "WFC3GWCS_CACHE_DIR": str(cache)}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return directory / name
+
+
+def _cards(path):
+    from astropy.io import fits
+
+    with fits.open(path) as hl:
+        return [[c.image for c in h.header.cards if c.keyword != "DATE"] for h in hl]
+
+
+def test_the_disk_cache_gives_the_same_file_in_the_next_process(tmp_path):
+    cache = tmp_path / "cache"
+    first = _fresh_process_write(tmp_path, cache, "a.fits")  # fits, keeps them on disk
+    kept = sorted(cache.iterdir())
+    assert len(kept) == 2 and all(p.name.startswith("fits-approximation-") for p in kept)
+    second = _fresh_process_write(tmp_path, cache, "b.fits")  # reads them
+    assert _cards(first) == _cards(second)
+    kept[0].write_bytes(b"damaged")  # refitted, and the same file again
+    third = _fresh_process_write(tmp_path, cache, "c.fits")
+    assert _cards(third) == _cards(first)
+    off = _fresh_process_write(tmp_path, "off", "d.fits")  # no disk cache at all
+    assert _cards(off) == _cards(first)
+
+
+def test_a_read_only_cache_folder_only_costs_the_fit(tmp_path, monkeypatch):
+    import errno
+
+    from wfc3gwcs import _atomic
+
+    def refused(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setenv("WFC3GWCS_CACHE_DIR", str(tmp_path / "ro"))
+    monkeypatch.setattr(_atomic, "atomic_write", refused)
+    fits_reuse.clear_cache()
+    gw = build_wcs("F606W", 1, POINTINGS[2])
+    result = fits_reuse.reused_fits_wcs(gw)
+    px, near = _errors(gw, result.wcs)
+    assert px[~near].max() <= 0.01

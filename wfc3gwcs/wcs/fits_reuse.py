@@ -19,7 +19,10 @@ projection's second-order term by the same relative amount (~1e-4 of ~1e-4 px). 
 approximation is checked against the exposure's own WCS on a coarse grid: if it differs
 from the canonical fit's error there by more than :data:`TRANSFER_TOLERANCE` the chip is
 fitted afresh, so a reused approximation is never worse than a fitted one by more than that.
-Fitted once, the write-back costs little more than its I/O.
+Fitted once, the write-back costs little more than its I/O. The fits are kept on disk too
+(``WFC3GWCS_CACHE_DIR``, default ``~/.cache/wfc3gwcs``; keyed by the package version and
+the solution's content), so every worker process and the next run read them instead of
+fitting again; a read-only or missing cache folder only costs the fit.
 
 Pixel conventions: ``CRPIX`` is FITS (1-based); grids are image pixels, astropy (0-based).
 """
@@ -27,17 +30,24 @@ Pixel conventions: ``CRPIX`` is FITS (1-based); grids are image pixels, astropy 
 from __future__ import annotations
 
 import copy
+import hashlib
 import logging
+import os
 import threading
+import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
+from astropy.io import fits
 from astropy.modeling.models import RotateCelestial2Native, Sky2Pix_TAN
+from astropy.wcs import WCS as FitsWCS
+from astropy.wcs import FITSFixedWarning
 from gwcs import WCS
 
 from ..solution import Solution, bundled_solution
-from .lookup import ChipFitsWCS, wcs_to_fits
+from .lookup import ChipFitsWCS, cd_form, wcs_to_fits
 from .pipeline import build_wcs
 from .pointing import Pointing
 
@@ -75,7 +85,7 @@ _lock = threading.Lock()
 
 
 def clear_cache() -> None:
-    """Forget every cached approximation."""
+    """Forget every approximation kept in this process (not those on disk)."""
     with _lock:
         _cache.clear()
 
@@ -124,6 +134,91 @@ def _key(solution: Solution, info: dict, kwargs: dict) -> tuple:
             tuple(sorted(kwargs.items())))
 
 
+def _cache_dir() -> Path | None:
+    """Where fitted approximations are kept between processes (None: nowhere).
+
+    ``WFC3GWCS_CACHE_DIR`` if set (``""``, ``0`` or ``off``: no disk cache), else
+    ``$XDG_CACHE_HOME/wfc3gwcs`` or ``~/.cache/wfc3gwcs``.
+    """
+    value = os.environ.get("WFC3GWCS_CACHE_DIR")
+    if value is not None:
+        return None if value.strip().lower() in ("", "0", "off", "no") else Path(value)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                             ".cache")
+    return Path(base) / "wfc3gwcs"
+
+
+def _cache_file(key: tuple) -> Path | None:
+    directory = _cache_dir()
+    if directory is None:
+        return None
+    from .. import __version__
+
+    digest = hashlib.sha256(repr((__version__, key)).encode()).hexdigest()[:32]
+    return directory / f"fits-approximation-{digest}.fits"
+
+
+_FIGURES = (("WGRMS", "rms_px"), ("WGMAX", "max_px"), ("WGMAXALL", "max_all_px"),
+            ("WGRMSALL", "rms_all_px"), ("WGN", "n"), ("WGSTEP", "check_step"),
+            ("WGSIPDEG", "sip_degree"), ("WGTABLES", "tables"))
+
+
+def _to_hdulist(fitted: ChipFitsWCS) -> fits.HDUList:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FITSFixedWarning)
+        hdulist = fitted.wcs.to_fits(relax=True)
+    for key, name in _FIGURES:
+        hdulist[0].header[key] = getattr(fitted, name)
+    for note in fitted.notes:
+        hdulist[0].header.add_history(note)
+    return hdulist
+
+
+def _from_hdulist(hdulist: fits.HDUList, shape: tuple[int, int]) -> ChipFitsWCS:
+    header = cd_form(hdulist[0].header)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FITSFixedWarning)
+        w = FitsWCS(header, hdulist)
+    w.pixel_shape = (shape[1], shape[0])
+    kinds = {"rms_px": float, "max_px": float, "max_all_px": float, "rms_all_px": float,
+             "n": int, "check_step": float, "sip_degree": int, "tables": bool}
+    values = {name: kinds[name](header[key]) for key, name in _FIGURES}
+    notes = [str(h) for h in header.get("HISTORY", [])]
+    return ChipFitsWCS(wcs=w, notes=notes, **values)
+
+
+def _fitted(solution: Solution, info: dict, kwargs: dict, key: tuple, wcs0: WCS
+            ) -> ChipFitsWCS:
+    """The canonical fit, from the disk cache or fitted (then kept there); always as read
+    back from its FITS form, so that a fit and a cached one give the same file."""
+    shape = tuple(info["shape"])
+    path = _cache_file(key)
+    if path is not None and path.is_file():
+        try:
+            with fits.open(path, lazy_load_hdus=False) as hdulist:
+                return _from_hdulist(hdulist, shape)
+        except Exception as exc:  # a damaged cache file is fitted again
+            log.info("cache file %s unreadable (%s); fitting again", path, exc)
+    hdulist = _to_hdulist(wcs_to_fits(wcs0, solution=solution, **kwargs))
+    if path is not None:
+        from .._atomic import atomic_write
+
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, hdulist.writeto, overwrite=True)
+        except OSError as exc:  # a read-only home: keep it in this process only
+            log.info("cannot keep the fitted approximation in %s (%s)", path.parent, exc)
+    return _from_hdulist(fits.HDUList.fromstring(_bytes(hdulist)), shape)
+
+
+def _bytes(hdulist: fits.HDUList) -> bytes:
+    import io
+
+    buffer = io.BytesIO()
+    hdulist.writeto(buffer)
+    return buffer.getvalue()
+
+
 def _canonical(solution: Solution, info: dict, kwargs: dict) -> _Canonical:
     key = _key(solution, info, kwargs)
     with _lock:
@@ -134,7 +229,7 @@ def _canonical(solution: Solution, info: dict, kwargs: dict) -> _Canonical:
     shape, ltv = tuple(info["shape"]), tuple(info["ltv"])
     wcs0 = build_wcs(filter, chip, CANONICAL_POINTING, shape=shape, ltv=ltv,
                      solution=solution)
-    fitted = wcs_to_fits(wcs0, solution=solution, **kwargs)
+    fitted = _fitted(solution, info, kwargs, key, wcs0)
     w = fitted.wcs.wcs
     crval = (float(w.crval[0]), float(w.crval[1]))
     # the meta position of CRVAL: the canonical chain's inverse from the sky
