@@ -266,7 +266,8 @@ def reused_fits_wcs(wcs: WCS, *, solution: Solution | None = None, **kwargs
                          f" chip {chip}")
     canonical = _canonical(sol, info, kwargs)
     to_sky = wcs.get_transform("meta", "world")
-    crval = tuple(float(c) for c in to_sky(*canonical.meta_at_crval))
+    ra, dec = to_sky(*canonical.meta_at_crval)
+    crval = (float(ra), float(dec))
     jac = _jacobian(_meta_to_iwc(wcs, crval), *canonical.meta_at_crval)
     moved = copy.deepcopy(canonical.fits.wcs)
     moved.wcs.crval = crval

@@ -17,6 +17,7 @@ the new WCS: ``IDCSCALE`` is the solution's meta-frame scale, and the linear ter
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Literal
 
 import numpy as np
 from astropy.io import fits
@@ -39,7 +40,9 @@ def solution_tag(filter: str, solutions: Mapping[int, Solution | None]) -> str:
     """
     chips = sorted(solutions)
     given = [solutions[c] or bundled_solution(filter, c) for c in chips]
-    for source, name in (("released", "bellini2011"), ("paper", "b2011paper")):
+    sources: tuple[tuple[Literal["released", "paper"], str], ...] = (
+        ("released", "bellini2011"), ("paper", "b2011paper"))
+    for source, name in sources:
         if all(s == bundled_solution(filter, c, source=source)
                for s, c in zip(given, chips, strict=True)):
             return f"{name}_{filter}"

@@ -177,25 +177,37 @@ class ChipFitsWCS:
         return header, exts
 
 
+def cd_matrix(header: fits.Header, key: str = "") -> np.ndarray:
+    """Return the ``CD`` matrix (2 x 2) of WCS ``key`` of ``header``, whichever form it is in.
+
+    ``CDi_j`` if present, else ``CDELTi * PCi_j`` (FITS defaults: ``PCi_j`` the unit
+    matrix, ``CDELTi`` 1). Read from the keywords (no WCS parsed).
+    """
+    key = key.strip()
+    if all(f"CD{i}_{j}{key}" in header for i in (1, 2) for j in (1, 2)):
+        return np.array([[float(header[f"CD{i}_{j}{key}"]) for j in (1, 2)] for i in (1, 2)])
+    cdelt = [float(header.get(f"CDELT{i}{key}", 1.0)) for i in (1, 2)]
+    return np.array([[cdelt[i - 1] * float(header.get(f"PC{i}_{j}{key}", float(i == j)))
+                      for j in (1, 2)] for i in (1, 2)])
+
+
 def cd_form(header: fits.Header) -> fits.Header:
     """Return ``header`` with its ``PCi_j``/``CDELTi`` (primary key) written as ``CDi_j``.
 
-    ``CDi_j = CDELTi * PCi_j`` (FITS defaults: ``PCi_j`` the unit matrix, ``CDELTi`` 1).
-    wcslib gives ``PC`` priority over ``CD`` when both are present, so a tool that writes
-    ``CD`` into a copy of the header (drizzlepac does) would be shadowed by a ``PC`` left
-    behind; stwcs writes ``CD`` alone for the same reason.
+    ``CDi_j = CDELTi * PCi_j`` (:func:`cd_matrix`). wcslib gives ``PC`` priority over
+    ``CD`` when both are present, so a tool that writes ``CD`` into a copy of the header
+    (drizzlepac does) would be shadowed by a ``PC`` left behind; stwcs writes ``CD`` alone
+    for the same reason.
     """
     out = header.copy()
-    naxis = int(out.get("WCSAXES", 2))
-    cdelt = [float(out.get(f"CDELT{i}", 1.0)) for i in range(1, naxis + 1)]
-    for i in range(1, naxis + 1):
-        for j in range(1, naxis + 1):
-            pc = float(out.get(f"PC{i}_{j}", 1.0 if i == j else 0.0))
-            out.set(f"CD{i}_{j}", cdelt[i - 1] * pc, f"partial of axis {i} w.r.t. pixel {j}",
+    cd = cd_matrix(out)
+    for i in (1, 2):
+        for j in (1, 2):
+            out.set(f"CD{i}_{j}", cd[i - 1, j - 1], f"partial of axis {i} w.r.t. pixel {j}",
                     after=f"PC{i}_{j}" if f"PC{i}_{j}" in out else None)
-    for i in range(1, naxis + 1):
+    for i in (1, 2):
         out.remove(f"CDELT{i}", ignore_missing=True)
-        for j in range(1, naxis + 1):
+        for j in (1, 2):
             out.remove(f"PC{i}_{j}", ignore_missing=True)
     return out
 

@@ -27,15 +27,12 @@ import gzip
 import logging
 import os
 import re
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from astropy.io import fits
-from astropy.wcs import WCS as FitsWCS
-from astropy.wcs import FITSFixedWarning
 
 from .fits import ExposureWCS, PathOrHDUList, _open, chip_solution, wcs_from_exposure
 from .fits_reuse import reused_fits_wcs
@@ -48,7 +45,7 @@ from .headerlet import (
     remove_wcs,
 )
 from .identity import hst_terms, identity_keywords, solution_tag
-from .lookup import ChipFitsWCS, wcs_to_fits
+from .lookup import ChipFitsWCS, cd_matrix, wcs_to_fits
 
 log = logging.getLogger(__name__)
 
@@ -291,10 +288,7 @@ def _chip_header(old: fits.Header, wcs_header: fits.Header, report: ChipFitsWCS,
     cd = report.wcs.wcs.cd
     new["ORIENTAT"] = (float(np.degrees(np.arctan2(cd[0, 1], cd[1, 1]))),
                        "position angle of image y axis (deg. e of n)")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FITSFixedWarning)
-        old_cd = FitsWCS(old).pixel_scale_matrix
-    for key, (value, comment) in hst_terms(old, old_cd, cd).items():
+    for key, (value, comment) in hst_terms(old, cd_matrix(old), cd).items():
         new.set(key, value, comment)
     for key in REFERENCE_KEYWORDS:  # SCI headers (stwcs's restores) may repeat them
         if key in new:
