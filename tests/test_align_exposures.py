@@ -125,3 +125,17 @@ def test_report_is_the_whole_correction(simulation):
     assert abs(p["shift_xi_mas"] - east.to_value("mas")) < 20  # rotation error ~ 10 mas
     assert abs(p["shift_eta_mas"] - north.to_value("mas")) < 20
     assert np.hypot(p["shift_xi_mas"], p["shift_eta_mas"]) > 100
+
+
+@pytest.mark.parametrize("scheduler", ["threads", "processes"])
+def test_alignment_to_a_reference_on_other_schedulers_is_the_same(simulation, scheduler):
+    """Issue 27: with a reference each exposure is fitted alone, wherever it runs."""
+    truths, guesses, catalogs, gaia = simulation
+    here, reports = wfc3gwcs.align_exposures(guesses[:3], catalogs[:3], reference=gaia,
+                                             epochs=[EPOCH] * 3)
+    there, reports2 = wfc3gwcs.align_exposures(guesses[:3], catalogs[:3], reference=gaia,
+                                               epochs=[EPOCH] * 3, scheduler=scheduler,
+                                               jobs=2)
+    for a, b, r1, r2 in zip(here, there, reports, reports2, strict=True):
+        assert r1.fit.parameters == r2.fit.parameters
+        assert _sky_rms_mas(a, b) == 0.0

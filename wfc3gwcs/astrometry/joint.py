@@ -236,12 +236,19 @@ def _mean_catalog(skies: list[dict], max_separation) -> SkyCoord:
     return SkyCoord(ra_all, dec_all, unit="deg")
 
 
+def _fit_one(i: int, shared: tuple):
+    """Cross-match and fit exposure ``i`` to its reference (a task of one pass)."""
+    wcss, stars, refs, fit, sigma, radius, max_separation = shared
+    return _match_and_fit(wcss[i], stars[i], refs[i], fit, sigma, radius, max_separation)
+
+
 def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, Any]],
                     reference: SkyCoord | Table | None = None, *, fit: str = "rscale",
                     epochs: Sequence[Any] | None = None, reference_epoch: Any = 2016.0,
                     sigma: float = 3.0, search_radius: u.Quantity = 2.0 * u.arcsec,
                     max_separation: u.Quantity = 0.05 * u.arcsec, passes: int = 2,
-                    reference_name: str | None = None
+                    reference_name: str | None = None, scheduler: Any = "sync",
+                    jobs: int | None = None
                     ) -> tuple[list[Any], list[ExposureAlignment]]:
     """Align several exposures to each other and, if given, to a reference catalog.
 
@@ -276,6 +283,11 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
         Name of the reference catalog, recorded in each corrected WCS's alignment record
         (default: ``reference.meta["name"]`` of a Table that has one; without a reference,
         the record names the exposure the others were aligned to).
+    scheduler : {"sync", "threads", "processes"} or dask.distributed.Client
+        Where the per-exposure cross-matches and fits of a pass run when there is a
+        ``reference`` (each exposure is then fitted on its own; without one, each fit uses
+        the exposures fitted before it, so they run here in order). See
+        :mod:`wfc3gwcs.scheduling`; ``jobs`` threads or processes.
 
     Returns
     -------
@@ -315,6 +327,18 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
                 for i in range(len(exposures))]
     for p in range(passes):
         radius = search_radius if p == 0 else None
+        if refs is not None:  # independent fits: wherever the scheduler runs them
+            from ..scheduling import completed
+
+            shared = (wcss, stars, refs, fit, sigma, radius, max_separation)
+            for outcome in completed(_fit_one, range(len(exposures)), scheduler=scheduler,
+                                     jobs=jobs, shared=shared):
+                if outcome.error is not None:
+                    raise outcome.error
+                i = outcome.index
+                wcss[i], step, counts[i] = outcome.value
+                fits_[i] = _compose(fits_[i], step)
+            continue
         for i in range(len(exposures)):
             if refs is not None:
                 ref = refs[i]
