@@ -184,7 +184,8 @@ def _value(primary, header, key, default=None):
 
 
 def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None = None,
-                     use_nearest_filter: bool = False) -> ChipHeader:
+                     use_nearest_filter: bool = False,
+                     header_wcs: dict | None = None) -> ChipHeader:
     """Read and check one SCI extension of a WFC3/UVIS exposure.
 
     Parameters
@@ -198,6 +199,9 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
     use_nearest_filter : bool
         If FILTER has no solution, use the solution of the filter nearest in wavelength
         instead of refusing.
+    header_wcs : dict, optional
+        Where to keep the header's own WCS (``astropy.wcs.WCS``, parsed to check it) under
+        the extension's ``(EXTNAME, EXTVER)``, for a caller that evaluates it next.
 
     Returns
     -------
@@ -271,12 +275,14 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
         shape, ltv = check_image_geometry(shape, ltv)
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
-    _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
+    parsed = _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
     check_wcs_keywords(header, where)  # after astropy's own warnings were shown
     vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
                               "VAFACTOR", where, within=VAFACTOR_RANGE,
                               why="a velocity-aberration factor; |v| / c < 1.4e-4 for HST")
     orientat = header.get("ORIENTAT")
+    if header_wcs is not None:
+        header_wcs[(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header))] = parsed
     return ChipHeader(
         ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
         filter=chosen, header_filter=header_filter, chip=2 if ccdchip == 1 else 1,
@@ -377,7 +383,8 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
     hdulist, close = _open(path_or_hdulist)
     try:
         exts = sci_extensions(hdulist) if exts is None else list(exts)
-        chips = [read_chip_header(hdulist, e, filter=filter,
+        parsed: dict = {}
+        chips = [read_chip_header(hdulist, e, filter=filter, header_wcs=parsed,
                                   use_nearest_filter=use_nearest_filter) for e in exts]
         check_sci_extensions([c.ext for c in chips], [c.ccdchip for c in chips],
                              where=hdulist.filename() or "HDUList")
@@ -388,7 +395,7 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
         for c in chips:
             x, y = chip_grid(c, step)
             metas.append(_chip_meta(c, x, y, chip_solution(c, solution)))
-            ra, dec = _header_wcs(hdulist, c.ext).all_pix2world(x, y, 0)
+            ra, dec = parsed[c.ext].all_pix2world(x, y, 0)
             bad = ~(np.isfinite(ra) & np.isfinite(dec))
             if bad.any():
                 raise HeaderError(f"{c.label}: the header's WCS gives no sky position for"

@@ -242,17 +242,20 @@ def find_headerlets(hdulist: fits.HDUList) -> dict[str, int]:
             if i and str(h.header.get("EXTNAME", "")).strip().upper() == HDRLET}
 
 
-def remove_wcs(header: fits.Header, keys: Iterable[str] = ()) -> fits.Header:
-    """Return ``header`` without its primary WCS (linear part, SIP, tables, IDC terms) and
-    without the linear part of the alternates ``keys``."""
-    out = header.copy()
+def remove_wcs(header: fits.Header, keys: Iterable[str] = (),
+               also: re.Pattern | None = None) -> fits.Header:
+    """Return ``header`` without its primary WCS (linear part, SIP, tables, IDC terms),
+    without the linear part of the alternates ``keys``, and without the keywords ``also``
+    matches (one pass over the cards)."""
     alt = {k.strip() for k in keys if k.strip()}
-    for name in list(out.keys()):
-        drop = _is_wcs(name) or bool(alt and name[-1:] in alt and (
-            _LINEAR_KEY.match(name[:-1]) or _ALT_SIP_KEY.match(name[:-1])))
-        if drop:
-            out.remove(name, ignore_missing=True, remove_all=True)
-    return out
+
+    def drop(name: str) -> bool:
+        if _is_wcs(name) or (also is not None and also.match(name)):
+            return True
+        return bool(alt and name[-1:] in alt and (_LINEAR_KEY.match(name[:-1])
+                                                  or _ALT_SIP_KEY.match(name[:-1])))
+
+    return fits.Header([_card(c) for c in header.cards if not drop(c.keyword)])
 
 
 def apply_headerlet(hdulist: fits.HDUList, headerlet: fits.HDUList,

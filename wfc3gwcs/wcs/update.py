@@ -275,10 +275,7 @@ def _chip_header(old: fits.Header, wcs_header: fits.Header, report: ChipFitsWCS,
                  wcsname: str, removed: set[str], primary: dict) -> fits.Header:
     """The new header of one SCI extension: ``old`` without its WCS (archived), the
     alternates ``removed`` and an earlier write-back's keywords, plus the new WCS."""
-    new = remove_wcs(old, removed)
-    for name in list(new.keys()):
-        if _OURS.match(name):
-            new.remove(name, ignore_missing=True, remove_all=True)
+    new = remove_wcs(old, removed, also=_OURS)
     new.set("WCSNAME", wcsname, "wfc3gwcs: Bellini et al. (2011) solution")
     for card in wcs_header.cards:
         new.set(card.keyword, card.value, card.comment)
