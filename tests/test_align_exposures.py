@@ -130,7 +130,7 @@ def test_report_is_the_whole_correction(simulation):
 @pytest.mark.parametrize("scheduler", ["threads", "processes"])
 def test_alignment_to_a_reference_on_other_schedulers_is_the_same(simulation, scheduler):
     """Issue 27: with a reference each exposure is fitted alone, wherever it runs."""
-    truths, guesses, catalogs, gaia = simulation
+    _, guesses, catalogs, gaia = simulation
     here, reports = wfc3gwcs.align_exposures(guesses[:3], catalogs[:3], reference=gaia,
                                              epochs=[EPOCH] * 3)
     there, reports2 = wfc3gwcs.align_exposures(guesses[:3], catalogs[:3], reference=gaia,

@@ -73,16 +73,18 @@ def _is_wcs(name: str) -> bool:
 
 
 def distortion_name(sipname: str, npolname: str, d2imname: str) -> str:
-    """Return a ``DISTNAME``: ``SIPNAME-NPOL-D2IM`` as stwcs builds it.
+    """Return a ``DISTNAME``, ``SIPNAME-NPOL-D2IM``, as stwcs builds it.
 
-    ``npolname``/``d2imname`` are the tables' root names, ``"NOMODEL"`` for none; both
-    are left out when neither table exists, the D2IM name alone when it is absent.
+    ``npolname``/``d2imname`` are the tables' root names, ``"NOMODEL"`` for none (what
+    stwcs's headerlets write: ``ibc301qrq_v5r1512gi-NOMODEL-NOMODEL``); only a name
+    ``"NONE"`` is left out.
     """
-    if npolname == "NOMODEL" and d2imname == "NOMODEL":
-        return sipname
-    if d2imname == "NOMODEL":
-        return f"{sipname}-{npolname}"
-    return f"{sipname}-{npolname}-{d2imname}"
+    name = sipname.strip()
+    if npolname != "NONE" or d2imname != "NONE":
+        name += f"-{npolname.strip()}"
+        if d2imname != "NONE":
+            name += f"-{d2imname.strip()}"
+    return name
 
 
 def _card(card: fits.Card, name: str | None = None) -> fits.Card:
