@@ -1421,9 +1421,17 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
     calling thread; larger ones in ``_WORKERS`` chunks on a thread pool (the kernels
     release the GIL). Each point is computed by the same compiled code either way, so
     results are bit-identical. Returns the kernel's count of bad points, summed.
+
+    A kernel not yet compiled is loaded from numba's on-disk cache; if it is not there, a
+    small call runs interpreted while a background process compiles it
+    (:mod:`wfc3gwcs.fast.warmup`), a large one compiles it here.
     """
     if kernel._can_compile:
-        _ready(kernel)
+        from .warmup import first_call
+
+        interpreted = first_call(kernel, inputs[0].size)
+        if interpreted is not None:
+            return interpreted(head, inputs, outputs, tail)
     n = inputs[0].size
 
     def one(ins, outs):
