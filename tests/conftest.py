@@ -4,14 +4,23 @@
 (``tests/test_docs.py``) and the tutorial notebooks (``docs/tutorials/*.ipynb``, collected
 by nbmake) carry the ``docs`` marker, so ``.ci/run`` runs them as a step of their own:
 ``python -m pytest -m "not docs"`` then ``python -m pytest -m docs``.
+
+The tests check the compiled kernels: a kernel not in numba's cache compiles in the test
+process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
+subprocesses), as it did before the interpreted first calls of issue 26; the tests of
+those (``tests/test_warmup.py``) switch them on where they test them.
 """
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
 
-import wfc3gwcs
+os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import wfc3gwcs  # noqa: E402
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

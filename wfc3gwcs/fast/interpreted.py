@@ -8,12 +8,16 @@ answers small calls while the compiled kernels are not yet in numba's on-disk ca
 instead of a compile of 4-7 s per kernel. Arguments are those of the compiled kernels
 (built by :mod:`wfc3gwcs.fast.kernels`; pixel conventions as documented there), and so
 are the results, to the rounding of one multiply-add (the compiled kernels may fuse
-``a * b + c``): within 5e-13 px.
+``a * b + c``): within 5e-13 px from pixels or the meta frame, within the float64 floor
+of a sky position (a unit in the last place of a right ascension, ~5e-9 px) from the sky.
+The ``math`` functions give NaN where Python's raise (``sqrt(-1.0)``, ``sin(inf)``), as
+the C library's do in the compiled kernels.
 """
 
 from __future__ import annotations
 
 import builtins
+import math
 import threading
 import types
 from collections.abc import Callable
@@ -44,16 +48,38 @@ _NUMBA = types.ModuleType("numba")
 _NUMBA.njit = _njit  # type: ignore[attr-defined]
 
 
+def _libm(func: Callable[..., float]) -> Callable[..., float]:
+    """``func`` of :mod:`math` giving NaN for a domain error, as the C library does."""
+    def call(*args: float) -> float:
+        try:
+            return func(*args)
+        except ValueError:
+            return math.nan
+
+    return call
+
+
+#: :mod:`math` as the compiled kernels see it: NaN out of a domain error, not ValueError.
+_MATH = types.ModuleType("math")
+_MATH.__dict__.update({k: v for k, v in vars(math).items() if not k.startswith("__")})
+for _name in ("sqrt", "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "hypot",
+              "log", "degrees", "radians"):
+    setattr(_MATH, _name, _libm(getattr(math, _name)))
+
+
 def _import(name: str, globals: Any = None, locals: Any = None, fromlist: Any = (),
             level: int = 0) -> Any:
     if level == 0 and (name == "numba" or name.startswith("numba.")):
         return _NUMBA
+    if level == 0 and name == "math":
+        return _MATH
     return builtins.__import__(name, globals, locals, fromlist, level)
 
 
 def module() -> types.ModuleType:
     """The interpreted kernels: :mod:`wfc3gwcs.fast.kernels` executed with numba's
-    ``njit`` as the identity (built once, on first use: ~30 ms)."""
+    ``njit`` as the identity and :mod:`math` giving NaN for domain errors (built once,
+    on first use: ~30 ms)."""
     global _MODULE
     with _LOCK:
         if _MODULE is None:
