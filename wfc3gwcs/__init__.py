@@ -20,6 +20,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
     ".calibration": ("export_gc_images", "import_gc_images", "self_calibrate"),
     ".catalog": ("correct", "correct_catalog"),
     ".distortion": ("distortion_model", "solution_model"),
+    ".fast.warmup": ("background_compile", "warm_up"),
     ".models": ("LithographicGrid", "LithographicTable", "PolynomialInverse", "TableInverse",
                 "fit_table"),
     ".solution": ("CHIPS", "FILTERS", "LinearTerms", "Solution", "bundled_solution"),
@@ -37,6 +38,7 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     from .calibration import export_gc_images, import_gc_images, self_calibrate
     from .catalog import correct, correct_catalog
     from .distortion import distortion_model, solution_model
+    from .fast.warmup import background_compile, warm_up
     from .models import (
         LithographicGrid,
         LithographicTable,
@@ -104,6 +106,7 @@ __all__ = [
     "__version__",
     "align",
     "align_exposures",
+    "background_compile",
     "build_wcs",
     "bundled_solution",
     "correct",
@@ -122,6 +125,7 @@ __all__ = [
     "solution_model",
     "to_fits_sip",
     "update_fits",
+    "warm_up",
     "wcs_from_exposure",
     "wcs_from_fits",
 ]
