@@ -17,10 +17,10 @@ import os
 
 os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-import wfc3gwcs  # noqa: E402
+import wfc3gwcs
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

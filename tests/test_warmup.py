@@ -91,7 +91,7 @@ def test_first_results_with_an_empty_cache_are_those_of_the_compiled_kernels(tmp
     again = [np.array(v, dtype=float) for v in out["again"]]
     for a, b in zip(first, again, strict=True):
         np.testing.assert_array_equal(np.isnan(a), np.isnan(b))  # NaN stays NaN
-    ra, dec, xb, yb, X, Y, xm, ym = first
+    ra, _dec, xb, yb, X, _y, xm, ym = first
     # detector -> meta and back: the same to 1e-12 px
     for a, b in zip(first[4:], again[4:], strict=True):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)

@@ -163,7 +163,7 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
         try:
             with np.errstate(all="ignore"):
                 return mod.run(twin, head, inputs, outputs, tail)
-        except Exception as err:  # noqa: BLE001 - the compiled kernel decides
+        except Exception as err:
             # Python raises where compiled code gives NaN (math.sqrt(-1.0), int(nan)...):
             # the compiled kernel, compiled here and now, computes the whole call again
             log.debug("interpreted %s raised %r; compiling it", kernel.py_func.__name__,
@@ -264,7 +264,7 @@ def _warming_lock():
     try:
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
-            handle = open(folder / "wfc3gwcs-warm-up.lock", "a+b")  # noqa: SIM115
+            handle = open(folder / "wfc3gwcs-warm-up.lock", "a+b")
     except OSError:
         handle = None
     if handle is None:
