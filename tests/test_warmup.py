@@ -22,6 +22,7 @@ logging.getLogger("wfc3gwcs.fast.warmup").addHandler(
 import wfc3gwcs
 from wfc3gwcs.fast import kernels, warmup
 from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
+warmup.INTERPRET_BUDGET = 0.0  # look in the cache at once: start the background process
 
 def job():
     w = wcs_from_exposure(bundled_exposure_path()).wcs["SCI,1"]
@@ -119,6 +120,7 @@ import json
 import numpy as np
 import wfc3gwcs
 from wfc3gwcs.fast import warmup
+warmup.INTERPRET_BUDGET = 0.0  # look in the cache at once: start the background process
 m = wfc3gwcs.distortion_model("F606W", 2)
 m(np.array([100.0]), np.array([200.0]))
 print(json.dumps({"child": warmup._CHILD.pid, "running": warmup._child_running()}))

@@ -2,20 +2,22 @@
 
 numba compiles each kernel of :mod:`wfc3gwcs.fast.kernels` on first use (4-7 s each
 here) unless it is in numba's on-disk cache, which is empty after every install or
-upgrade and on every fresh worker, container or batch node. While a kernel is not in that
-cache, a call of up to :data:`INTERPRET_MAX` points runs the same kernel interpreted
+upgrade and on every fresh worker, container or batch node; loading it from there costs
+~0.7 s too (importing numba and setting up its compiler). So the first calls of a process,
+of up to :data:`INTERPRET_MAX` points each, run the same kernels interpreted
 (:mod:`wfc3gwcs.fast.interpreted`: the same source, the same results to 5e-13 px, slower
-a point but with nothing to compile), and one background *process* compiles every kernel
-into the cache (compiling holds the GIL: a thread would stall the caller's own work). Each
-kernel is loaded from the cache as soon as it is there; from then on, and in every later
-process, calls take the compiled kernel. Larger calls compile the kernel in the calling
-process, as without this module.
+a point but with nothing to compile or load) until they have taken
+:data:`INTERPRET_BUDGET` seconds in all. Then, or at the first larger call, each kernel is
+loaded from the cache; if it is not there, one background *process* compiles every kernel
+into the cache (compiling holds the GIL: a thread would stall the caller's own work) while
+small calls stay interpreted, and each kernel is loaded as soon as it is there. A larger
+call compiles its kernel in the calling process, as without this module.
 
 :func:`warm_up` compiles (or loads) every kernel in the calling process, now: for a dask
 worker (``client.run(wfc3gwcs.warm_up)``), a CI image or a batch job's first step.
 :func:`background_compile` (or ``WFC3GWCS_BACKGROUND_COMPILE=0`` in the environment)
-switches the background process off: kernels then compile in the calling process on first
-use. Nothing starts at ``import wfc3gwcs``; the background process is stopped at the
+switches the background process and the interpreted first calls off: kernels then load or
+compile in the calling process on first use. Nothing starts at ``import wfc3gwcs``; the background process is stopped at the
 interpreter's exit if it is still compiling (what it has finished stays cached). Where
 numba cannot cache at all (a read-only install without a writable cache folder), there is
 no background process: the kernels compile in the calling process, in memory.
@@ -39,7 +41,8 @@ import numpy as np
 
 from . import kernels
 
-__all__ = ["ENV", "INTERPRET_MAX", "background_compile", "first_call", "warm_up"]
+__all__ = ["ENV", "INTERPRET_BUDGET", "INTERPRET_MAX", "background_compile", "first_call",
+           "warm_up"]
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +54,12 @@ ENV = "WFC3GWCS_BACKGROUND_COMPILE"
 #: (~1 s forward, ~2 s inverse; compiling takes 4-7 s a kernel); larger calls compile.
 INTERPRET_MAX: int = 20_000
 
+#: Seconds of interpreted calls after which a process loads the compiled kernels from
+#: numba's cache even though they are there: what loading them costs (importing numba,
+#: its compiler's set-up: ~0.7 s here), so that a job never pays more than twice the
+#: better of the two (a small job, ~0.5 s interpreted, never loads them).
+INTERPRET_BUDGET: float = 0.75
+
 #: The kernels in the order the background process compiles them (the order a WCS
 #: job needs them in), by their name in :mod:`wfc3gwcs.fast.kernels`.
 KERNELS: tuple[str, ...] = ("forward", "inverse", "inverse_points", "jacobian")
@@ -61,6 +70,7 @@ _CHILD: subprocess.Popen | None = None
 _CHILD_PID_OWNER = 0  # the process that started _CHILD
 _TRIED: dict[str, float] = {}  # kernel -> mtime of its cache index at the last miss
 _NO_PROBE = False  # this numba's cache cannot be probed without compiling
+_SPENT = [0.0]  # seconds spent in interpreted calls so far
 
 
 def background_compile(enabled: bool | None = None) -> bool:
@@ -160,6 +170,7 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
     twin = getattr(mod, next(n for n in KERNELS if _kernel(n) is kernel))
 
     def run(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
+        t0 = time.perf_counter()
         try:
             with np.errstate(all="ignore"):
                 return mod.run(twin, head, inputs, outputs, tail)
@@ -170,6 +181,8 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
                       err)
             kernels._ready(kernel)
             return kernels.run(kernel, head, inputs, outputs, tail)
+        finally:
+            _SPENT[0] += time.perf_counter() - t0
 
     return run
 
@@ -177,12 +190,23 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
 def first_call(kernel, n: int) -> Callable[[tuple, tuple, tuple, tuple], int] | None:
     """For a call of ``n`` points to ``kernel`` while it is not compiled: None once the
     kernel is ready (loaded from the cache, or compiled here), or a function running the
-    call interpreted while a background process compiles the kernels."""
+    call interpreted.
+
+    Small calls run interpreted until they have taken :data:`INTERPRET_BUDGET` seconds
+    in all, without touching numba's machinery (what loading compiled kernels costs);
+    then, and for a large call, the kernel is loaded from numba's cache. If it is not
+    there, a background process compiles every kernel and small calls stay interpreted
+    until it is done; a large call compiles the kernel here.
+    """
     with _LOCK:
+        if not background_compile():
+            kernels._ready(kernel)
+            return None
+        if n <= INTERPRET_MAX and _SPENT[0] < INTERPRET_BUDGET:
+            return _interpreted(kernel)
         if load_cached(kernel):
             return None
-        if (n > INTERPRET_MAX or _NO_PROBE or not background_compile()
-                or not _cacheable(kernel)):
+        if n > INTERPRET_MAX or _NO_PROBE or not _cacheable(kernel):
             kernels._ready(kernel)
             return None
         if not _child_running():
