@@ -146,8 +146,9 @@ def test_warm_up_fills_the_cache_and_two_processes_warming_at_once_both_succeed(
     kernels = ("forward", "inverse", "inverse_points", "jacobian")
     for out in outs:
         assert all(out[k] in ("compiled", "loaded") for k in kernels), out
-    # they took turns: one compiled, the other loaded what it had cached
-    assert sorted(out["forward"] for out in outs) == ["compiled", "loaded"], outs
+    # they shared the work: each kernel compiled by one of them, loaded by the other
+    for k in kernels:
+        assert sorted(out[k] for out in outs) == ["compiled", "loaded"], outs
     assert any(p.name.startswith("kernels._forward-") for p in tmp_path.rglob("*.nbi"))
     # the next process loads every kernel from the cache
     nxt = _run(WARM_UP, tmp_path)

@@ -1384,7 +1384,7 @@ def inverse_chunk(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> in
     contiguous stretch of points; returns the count of points given ``fill``.
 
     The per-point kernel is compiled (or loaded from the cache) only when a call has
-    such points.
+    such points (:func:`wfc3gwcs.fast.warmup.ensure`).
     """
     a, b = inputs
     pending = np.empty(max(1, min(a.size, PENDING)), dtype=np.int64)  # >= one chunk
@@ -1393,7 +1393,10 @@ def inverse_chunk(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> in
         nbad, npend, stop = inverse(*head, a, b, *outputs, *tail, pending, start)
         bad += nbad
         if npend:
-            _ready(inverse_points)
+            if inverse_points._can_compile:
+                from .warmup import ensure
+
+                ensure(inverse_points)
             bad += inverse_points(*head, a, b, pending[:npend], *outputs, *tail)
         if stop >= a.size:
             return int(bad)

@@ -17,10 +17,11 @@ call compiles its kernel in the calling process, as without this module.
 worker (``client.run(wfc3gwcs.warm_up)``), a CI image or a batch job's first step.
 :func:`background_compile` (or ``WFC3GWCS_BACKGROUND_COMPILE=0`` in the environment)
 switches the background process and the interpreted first calls off: kernels then load or
-compile in the calling process on first use. Nothing starts at ``import wfc3gwcs``; the background process is stopped at the
-interpreter's exit if it is still compiling (what it has finished stays cached). Where
-numba cannot cache at all (a read-only install without a writable cache folder), there is
-no background process: the kernels compile in the calling process, in memory.
+compile in the calling process on first use. Nothing starts at ``import wfc3gwcs``; the
+background process is stopped at the interpreter's exit if it is still compiling (what it
+has finished stays cached). Where numba cannot cache at all (a read-only install without
+a writable cache folder), there is no background process: the kernels compile in the
+calling process, in memory.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -189,14 +190,14 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
 
 def first_call(kernel, n: int) -> Callable[[tuple, tuple, tuple, tuple], int] | None:
     """For a call of ``n`` points to ``kernel`` while it is not compiled: None once the
-    kernel is ready (loaded from the cache, or compiled here), or a function running the
-    call interpreted.
+    kernel is ready (loaded from the cache, or compiled), or a function running the call
+    interpreted.
 
     Small calls run interpreted until they have taken :data:`INTERPRET_BUDGET` seconds
     in all, without touching numba's machinery (what loading compiled kernels costs);
     then, and for a large call, the kernel is loaded from numba's cache. If it is not
-    there, a background process compiles every kernel and small calls stay interpreted
-    until it is done; a large call compiles the kernel here.
+    there, a background process compiles the kernels; small calls stay interpreted until
+    theirs is cached, a large call takes turns with that process (:func:`ensure`).
     """
     with _LOCK:
         if not background_compile():
@@ -206,17 +207,96 @@ def first_call(kernel, n: int) -> Callable[[tuple, tuple, tuple, tuple], int] | 
             return _interpreted(kernel)
         if load_cached(kernel):
             return None
-        if n > INTERPRET_MAX or _NO_PROBE or not _cacheable(kernel):
+        if _NO_PROBE or not _cacheable(kernel):
             kernels._ready(kernel)
             return None
-        if not _child_running():
-            if _CHILD is not None:  # it has finished: whatever it cached is loaded above
-                kernels._ready(kernel)
-                return None
-            if not _start_child():
-                kernels._ready(kernel)
-                return None
-    return _interpreted(kernel)
+        if _CHILD is None:
+            _start_child()
+        if n <= INTERPRET_MAX and _child_running():
+            return _interpreted(kernel)
+    ensure(kernel)
+    return None
+
+
+#: While another process compiles a kernel, the kernels to compile here meanwhile: those
+#: a call of it needs next (the inverse hands points at lines to ``inverse_points``).
+COMPANIONS: dict[str, tuple[str, ...]] = {"inverse": ("inverse_points",)}
+
+
+def ensure(kernel) -> str:
+    """Make ``kernel`` ready in this process: loaded from numba's cache, or compiled here
+    (and saved there), taking turns with other processes doing the same (one lock file
+    per kernel in the cache folder): while another compiles it, this one compiles a
+    kernel that will be needed next (:data:`COMPANIONS`), then loads it. Returns
+    ``"ready"``, ``"loaded"`` or ``"compiled"``."""
+    if not kernel._can_compile:
+        return "ready"
+    if load_cached(kernel):
+        return "loaded"
+    if _NO_PROBE or not _cacheable(kernel):
+        kernels._ready(kernel)
+        return "compiled"
+    done = _compile_unless_busy(kernel)
+    if done is not None:
+        return done
+    name = _name(kernel)
+    for other in COMPANIONS.get(name, ()):
+        _compile_unless_busy(_kernel(other))
+    with _kernel_lock(kernel, wait=True):
+        if load_cached(kernel):
+            return "loaded"
+        kernels._ready(kernel)
+        return "compiled"
+
+
+def _compile_unless_busy(kernel) -> str | None:
+    """Load or compile ``kernel`` unless another process holds its lock (None then)."""
+    with _kernel_lock(kernel, wait=False) as got:
+        if not got:
+            return None
+        if not kernel._can_compile:
+            return "ready"
+        if load_cached(kernel):
+            return "loaded"
+        kernels._ready(kernel)
+        return "compiled"
+
+
+def _name(kernel) -> str:
+    return next(n for n in KERNELS if _kernel(n) is kernel)
+
+
+@contextmanager
+def _kernel_lock(kernel, *, wait: bool) -> Iterator[bool]:
+    """An exclusive lock on compiling ``kernel`` between processes (a lock file beside
+    its cache index); yields False if ``wait`` is False and another process holds it.
+    Where no lock file can be made (no fcntl, a read-only folder), yields True."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield True
+        return
+    index = _index(kernel)
+    handle = None
+    if index is not None:
+        try:
+            index.parent.mkdir(parents=True, exist_ok=True)
+            handle = open(index.parent / f"wfc3gwcs-{_name(kernel)}.lock", "a+b")
+        except OSError:
+            handle = None
+    if handle is None:
+        yield True
+        return
+    with handle:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
 
 
 def _child_running() -> bool:
@@ -273,37 +353,6 @@ def wait_for_background(timeout: float | None = None) -> bool:
     return True
 
 
-@contextmanager
-def _warming_lock():
-    """An exclusive lock between processes warming up at once (the second waits, then
-    loads what the first cached); no lock where none can be taken."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        yield
-        return
-    index = _index(kernels.forward)
-    folder = index.parent if index is not None else None
-    handle = None
-    try:
-        if folder is not None:
-            folder.mkdir(parents=True, exist_ok=True)
-            handle = open(folder / "wfc3gwcs-warm-up.lock", "a+b")
-    except OSError:
-        handle = None
-    if handle is None:
-        yield
-        return
-    try:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
-        yield
-    finally:
-        try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
-        finally:
-            handle.close()
-
-
 def warm_up(*, jacobian: bool = True) -> dict[str, Any]:
     """Compile (or load from numba's cache) every kernel now, in this process.
 
@@ -311,8 +360,8 @@ def warm_up(*, jacobian: bool = True) -> dict[str, Any]:
     kernels are in numba's on-disk cache for the next processes (where numba can cache).
     For a dask cluster: ``client.run(wfc3gwcs.warm_up)``; for a CI image or a batch
     node: ``python -c "import wfc3gwcs; wfc3gwcs.warm_up()"`` once after installing.
-    Processes warming up at once on one cache take turns (the next loads what the first
-    compiled). No pixel positions are involved.
+    Processes warming up at once on one cache share the work (each compiles what no
+    other is compiling, then loads the rest). No pixel positions are involved.
 
     Parameters
     ----------
@@ -328,16 +377,15 @@ def warm_up(*, jacobian: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     out: dict[str, Any] = {}
     names = [n for n in KERNELS if jacobian or n != "jacobian"]
-    with _warming_lock():
-        for name in names:
-            kernel = _kernel(name)
-            if not kernel._can_compile:
-                out[name] = "ready"
-            elif load_cached(kernel):
-                out[name] = "loaded"
-            else:
-                kernels._ready(kernel)
-                out[name] = "compiled"
+    later = []
+    for name in names:  # what no other process is compiling now, then the rest
+        done = _compile_unless_busy(_kernel(name))
+        if done is None:
+            later.append(name)
+        else:
+            out[name] = done
+    for name in later:
+        out[name] = ensure(_kernel(name))
     out["seconds"] = time.perf_counter() - t0
     log.info("kernels warmed up in %.1f s: %s", out["seconds"],
              ", ".join(f"{n} {out[n]}" for n in names))
