@@ -11,6 +11,10 @@ import wfc3gwcs
 from wfc3gwcs.examples import example_wcs
 from wfc3gwcs.fast import kernels
 
+# the test functions below compile the kernels' helpers into their own: numba must see the
+# helpers' dispatchers (made when the first kernel loads or compiles, issue 26)
+kernels.load_numba()
+
 #: degrees per pixel of the meta frame (39.773 mas)
 PX_DEG = 0.039773 / 3600.0
 

@@ -153,3 +153,26 @@ def test_warm_up_fills_the_cache_and_two_processes_warming_at_once_both_succeed(
     # the next process loads every kernel from the cache
     nxt = _run(WARM_UP, tmp_path)
     assert {k: nxt[k] for k in kernels} == dict.fromkeys(kernels, "loaded")
+
+
+def test_interpreted_calls_import_no_numba_and_start_no_process(tmp_path):
+    # within the interpreted budget a job never touches numba (importing it and setting up
+    # its compiler is what loading the compiled kernels costs); the budget is set beyond
+    # reach here, so that the test does not depend on the machine's speed
+    code = """
+import json, sys
+import numpy as np
+import wfc3gwcs
+from wfc3gwcs.fast import warmup
+from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
+warmup.INTERPRET_BUDGET = float("inf")
+w = wcs_from_exposure(bundled_exposure_path()).wcs["SCI,1"]
+x, y = np.linspace(0, 4095, 1000), np.linspace(0, 2050, 1000)
+xb, yb = w.world_to_pixel(w.pixel_to_world(x, y))
+print(json.dumps({"numba": "numba" in sys.modules, "child": warmup._CHILD is not None,
+                  "error": float(max(abs(xb - x).max(), abs(yb - y).max()))}))
+"""
+    out = _run(code, tmp_path)
+    assert out == {"numba": False, "child": False, "error": out["error"]}
+    assert out["error"] < 1e-7
+    assert not list(tmp_path.rglob("*.nbi"))  # nothing compiled, nothing cached

@@ -48,6 +48,17 @@ _NUMBA = types.ModuleType("numba")
 _NUMBA.njit = _njit  # type: ignore[attr-defined]
 
 
+class _Never:
+    """No object is one: nothing in the interpreted module is deferred."""
+
+
+#: :mod:`wfc3gwcs.fast.deferred_jit` for the interpreter: ``njit`` as the identity.
+_DEFERRED = types.ModuleType("deferred_jit")
+_DEFERRED.njit = _njit  # type: ignore[attr-defined]
+_DEFERRED.Deferred = _Never  # type: ignore[attr-defined]
+_DEFERRED.materialise = lambda namespace: None  # type: ignore[attr-defined]
+
+
 def _libm(func: Callable[..., float]) -> Callable[..., float]:
     """``func`` of :mod:`math` giving NaN for a domain error, as the C library does."""
     def call(*args: float) -> float:
@@ -73,6 +84,8 @@ def _import(name: str, globals: Any = None, locals: Any = None, fromlist: Any = 
         return _NUMBA
     if level == 0 and name == "math":
         return _MATH
+    if level == 1 and name == "deferred_jit":
+        return _DEFERRED
     return builtins.__import__(name, globals, locals, fromlist, level)
 
 

@@ -15,14 +15,14 @@ project; ``docs/conventions.md``), paper convention (centre of pixel (1, 1) at (
    ``yc = v + P_b(u~, v~)`` with ``u~ = (u - 2048)/2048``, ``v~ = (v - 1025)/1025``;
 3. two affine maps: chip[2] -> chip[1] (identity for chip 1), then the meta frame.
 
-Each kernel is compiled once, for one signature (``nogil``, serial; :func:`_signatures`),
-and :func:`run` splits large inputs into contiguous chunks run by a small thread pool, so
-serial and threaded results are identical by construction and numba's threading layers
-are never used. Within a call the kernels work in chunks of CHUNK points: what can be
-written without branches (the polynomial and its inverse, the affine maps, the TAN
-(de)projection near the tangent point) runs in passes the compiler vectorises; the table
-and the few points that need more (lines, far from the tangent point, off the chip) run
-point by point.
+Each kernel is compiled once, for one signature (``nogil``, serial; :func:`_signatures`;
+numba is imported only then, :mod:`wfc3gwcs.fast.deferred_jit`), and :func:`run` splits
+large inputs into contiguous chunks run by a small thread pool, so serial and threaded
+results are identical by construction and numba's threading layers are never used.
+Within a call the kernels work in chunks of CHUNK points: what can be written without
+branches (the polynomial and its inverse, the affine maps, the TAN (de)projection near
+the tangent point) runs in passes the compiler vectorises; the table and the few points
+that need more (lines, far from the tangent point, off the chip) run point by point.
 
 Parameter vector ``p`` of the forward chain (pixels):
 
@@ -56,7 +56,8 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from .deferred_jit import Deferred, materialise, njit
 
 __all__ = [
     "FORWARD_DELTA",
@@ -121,12 +122,10 @@ def _jit(func):
 
     numba caches next to the source or, if that is read-only, in the user's cache folder;
     with neither (a read-only install and no writable HOME) it cannot cache at all, and
-    the kernel is compiled in memory instead of failing at import.
+    the kernel is compiled in memory instead of failing
+    (:meth:`~wfc3gwcs.fast.deferred_jit.Deferred.build`).
     """
-    try:
-        return njit(cache=True, nogil=True, error_model="numpy", fastmath=_FMA)(func)
-    except RuntimeError:  # "cannot cache function ...: no locator available"
-        return njit(cache=False, nogil=True, error_model="numpy", fastmath=_FMA)(func)
+    return njit(cache=True, nogil=True, error_model="numpy", fastmath=_FMA)(func)
 
 
 #: Helpers of the branch-free passes: inlined into numba's IR, so that the compiler
@@ -139,8 +138,8 @@ _inline = njit(inline="always", error_model="numpy")
 #: being typed and lowered again at each call site (numba's cost is ~2 ms a statement:
 #: the forward and the inverse together compile in 7.8-7.9 s instead of 8.9 s; issue 13).
 #: No Python wrappers: only kernels call them.
-_apart = njit(error_model="numpy", fastmath=_FMA,  # type: ignore[call-overload]
-              no_cpython_wrapper=True, no_cfunc_wrapper=True)  # (options numba's stubs omit)
+_apart = njit(error_model="numpy", fastmath=_FMA, no_cpython_wrapper=True,
+              no_cfunc_wrapper=True)
 
 
 #: An array index the compiler knows is not negative (``a[_index(i)]``). numba wraps a
@@ -1359,9 +1358,22 @@ def _signatures() -> dict:
     }
 
 
+def load_numba() -> None:
+    """Import numba and make the kernels' dispatchers (what loading or compiling the first
+    kernel does; nothing is compiled)."""
+    materialise(globals())
+
+
+def compiled(kernel):
+    """The numba dispatcher of ``kernel``, a kernel or helper of this module (numba is
+    imported on first use, :func:`load_numba`)."""
+    return kernel.compiled() if isinstance(kernel, Deferred) else kernel
+
+
 def _ready(kernel) -> None:
     """Compile (or load from the cache) ``kernel``'s one signature, then stop numba from
     compiling others: a call whose arguments do not convert to it raises ``TypeError``."""
+    kernel = compiled(kernel)
     if kernel.signatures and not kernel._can_compile:
         return
     with _READY_LOCK:  # threads of one call may ask at once (inverse_points)
@@ -1435,6 +1447,7 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
         interpreted = first_call(kernel, inputs[0].size)
         if interpreted is not None:
             return interpreted(head, inputs, outputs, tail)
+    kernel = compiled(kernel)
     n = inputs[0].size
 
     def one(ins, outs):

@@ -102,7 +102,8 @@ def background_compile(enabled: bool | None = None) -> bool:
 
 
 def _kernel(name: str):
-    return getattr(kernels, name)
+    """The numba dispatcher of the kernel ``name`` (numba imported if it is not yet)."""
+    return kernels.compiled(getattr(kernels, name))
 
 
 def _cacheable(kernel) -> bool:
@@ -125,6 +126,7 @@ def load_cached(kernel) -> bool:
     """Load ``kernel``'s one signature from numba's on-disk cache if it is there, never
     compiling; True if the kernel is ready (loaded now or before)."""
     global _NO_PROBE
+    kernel = kernels.compiled(kernel)
     if not kernel._can_compile:
         return True
     index = _index(kernel)
@@ -168,7 +170,7 @@ def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
     from .interpreted import module
 
     mod = module()
-    twin = getattr(mod, next(n for n in KERNELS if _kernel(n) is kernel))
+    twin = getattr(mod, kernel.py_func.__name__)  # the function itself, uncompiled
 
     def run(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
         t0 = time.perf_counter()
@@ -205,6 +207,7 @@ def first_call(kernel, n: int) -> Callable[[tuple, tuple, tuple, tuple], int] | 
             return None
         if n <= INTERPRET_MAX and _SPENT[0] < INTERPRET_BUDGET:
             return _interpreted(kernel)
+        kernel = kernels.compiled(kernel)
         if load_cached(kernel):
             return None
         if _NO_PROBE or not _cacheable(kernel):
@@ -229,6 +232,7 @@ def ensure(kernel) -> str:
     per kernel in the cache folder): while another compiles it, this one compiles a
     kernel that will be needed next (:data:`COMPANIONS`), then loads it. Returns
     ``"ready"``, ``"loaded"`` or ``"compiled"``."""
+    kernel = kernels.compiled(kernel)
     if not kernel._can_compile:
         return "ready"
     if load_cached(kernel):
