@@ -8,7 +8,10 @@ interpreter (wall time of the whole process, interpreter start included), the tw
 in turn, round after round, best of ``--repeat``; "empty cache" is a new empty
 ``NUMBA_CACHE_DIR`` for every run, "cache on disk" one filled by ``wfc3gwcs.warm_up()``
 beforehand. Printed: the five ratios of issue 26 (wfc3gwcs time / astropy.wcs time: below
-1 is faster) and the two throughput ratios that must stay (astropy.wcs time / ours).
+1 is faster) and the two throughput ratios that must stay (astropy.wcs time / ours); with
+``--alternatives`` also the empty-cache jobs with the background compilation switched off
+(``WFC3GWCS_BACKGROUND_COMPILE=0``: every kernel compiled in the calling process on first
+use, as before issue 26), timed in the same rounds.
 
 * small job: import, read the header, 1000 points ``pixel_to_world`` and
   ``world_to_pixel`` (``distortion_model`` forward and inverse on them too, for
@@ -80,10 +83,13 @@ w.all_world2pix(ra, dec, 0)
 """
 
 
-def run_process(code: str, cache: str | None) -> float:
+def run_process(code: str, cache: str | None, background: bool = True) -> float:
     """Wall time (s) of ``code`` in a fresh interpreter, with ``NUMBA_CACHE_DIR=cache``
-    (a new empty folder if None)."""
+    (a new empty folder if None), and ``WFC3GWCS_BACKGROUND_COMPILE=0`` if not
+    ``background`` (kernels compiled in the calling process on first use, as before
+    issue 26)."""
     env = dict(os.environ)
+    env["WFC3GWCS_BACKGROUND_COMPILE"] = "1" if background else "0"
     with tempfile.TemporaryDirectory() as empty:
         env["NUMBA_CACHE_DIR"] = cache if cache is not None else empty
         t0 = time.perf_counter()
@@ -95,6 +101,8 @@ def run_process(code: str, cache: str | None) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--alternatives", action="store_true",
+                        help="also the empty-cache jobs with WFC3GWCS_BACKGROUND_COMPILE=0")
     args = parser.parse_args()
     r = args.repeat
 
@@ -112,18 +120,21 @@ def main() -> None:
         subprocess.run([sys.executable, "-c", "import wfc3gwcs; wfc3gwcs.warm_up()"],
                        env={**os.environ, "NUMBA_CACHE_DIR": cache}, check=True)
         jobs = {
-            "small, empty cache": ((_OURS_SMALL, None), (_FITS_SMALL, None)),
-            "small, cache on disk": ((_OURS_SMALL, cache), (_FITS_SMALL, None)),
-            "full chip forward + inverse, empty cache": ((_OURS_CHIP, None),
-                                                          (_FITS_CHIP, None)),
+            "small, empty cache": (_OURS_SMALL, None, _FITS_SMALL),
+            "small, cache on disk": (_OURS_SMALL, cache, _FITS_SMALL),
+            "full chip forward + inverse, empty cache": (_OURS_CHIP, None, _FITS_CHIP),
         }
         rows = []
-        for name, ((ours, c_ours), (theirs, c_theirs)) in jobs.items():
-            t_ours, t_fits = best_of_each(
-                [lambda o=ours, c=c_ours: run_process(o.format(path=path), c),
-                 lambda t=theirs, c=c_theirs: run_process(t.format(anchor=anchor), c)],
-                r)
-            rows.append((name, t_ours, t_fits))
+        for name, (ours, c_ours, theirs) in jobs.items():
+            funcs = [lambda o=ours, c=c_ours: run_process(o.format(path=path), c),
+                     lambda t=theirs: run_process(t.format(anchor=anchor), None)]
+            if args.alternatives and c_ours is None:
+                funcs.append(lambda o=ours: run_process(o.format(path=path), None, False))
+            times = best_of_each(funcs, r)
+            rows.append((name, times[0], times[1]))
+            if len(times) > 2:
+                rows.append(("  the same, background compilation off", times[2],
+                             times[1]))
 
         from astropy.io import fits
         from astropy.wcs import WCS as FitsWCS
