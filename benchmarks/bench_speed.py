@@ -78,6 +78,8 @@ def in_subprocess(code: str, cache: str | None = None) -> list[float]:
     """Run ``code`` in a fresh interpreter (with ``NUMBA_CACHE_DIR=cache`` if given) and
     return the numbers it prints."""
     env = dict(os.environ)
+    env["WFC3GWCS_BACKGROUND_COMPILE"] = "0"  # the compile itself (issue 26: first calls
+    # are otherwise interpreted; benchmarks/bench_first_use.py measures those)
     if cache is not None:
         env["NUMBA_CACHE_DIR"] = cache
     out = subprocess.run([sys.executable, "-c", code], env=env, check=True,
