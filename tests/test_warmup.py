@@ -176,3 +176,26 @@ print(json.dumps({"numba": "numba" in sys.modules, "child": warmup._CHILD is not
     assert out == {"numba": False, "child": False, "error": out["error"]}
     assert out["error"] < 1e-7
     assert not list(tmp_path.rglob("*.nbi"))  # nothing compiled, nothing cached
+
+
+def test_without_any_cache_locator_the_kernels_compile_here_and_no_process_starts(tmp_path):
+    # a read-only install without a writable cache folder: numba cannot cache, so a
+    # background process would be of no use; the calls still give the right numbers
+    code = """
+import json
+import numba.core.caching as caching
+impl = getattr(caching, 'CacheImpl', None) or caching._CacheImpl  # renamed in numba 0.61
+impl._locator_classes = []
+import numpy as np
+import wfc3gwcs
+from wfc3gwcs.fast import kernels, warmup
+warmup.INTERPRET_BUDGET = 0.0  # look for the cache at once
+m = wfc3gwcs.distortion_model("F606W", 2)
+X, Y = m(np.array([100.0, 2000.0]), np.array([50.0, 1500.0]))
+x, y = m.inverse(X, Y)
+print(json.dumps({"child": warmup._CHILD is not None, "x": float(x[1]), "y": float(y[0]),
+                  "compiled": not kernels.forward._can_compile}))
+"""
+    out = _run(code, tmp_path)
+    assert out["child"] is False and out["compiled"] is True
+    assert abs(out["x"] - 2000.0) < 1e-9 and abs(out["y"] - 50.0) < 1e-9
