@@ -312,10 +312,12 @@ def _start_child() -> bool:
     global _CHILD, _CHILD_PID_OWNER
     env = dict(os.environ)
     env[ENV] = "0"  # the child compiles in its own process, and starts none
-    root = str(Path(__file__).resolve().parents[2])  # where ``wfc3gwcs`` is importable
-    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    # where this ``wfc3gwcs`` is importable, last on the child's path (shadowing nothing)
+    root = str(Path(__file__).resolve().parents[2])
+    code = (f"import sys; sys.path.append({root!r}); "
+            "from wfc3gwcs.fast.warmup import warm_up; warm_up()")
     try:
-        _CHILD = subprocess.Popen([sys.executable, "-m", __name__], env=env,
+        _CHILD = subprocess.Popen([sys.executable, "-c", code], env=env,
                                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                   stderr=subprocess.DEVNULL, close_fds=True)
     except OSError as err:
@@ -394,7 +396,3 @@ def warm_up(*, jacobian: bool = True) -> dict[str, Any]:
     log.info("kernels warmed up in %.1f s: %s", out["seconds"],
              ", ".join(f"{n} {out[n]}" for n in names))
     return out
-
-
-if __name__ == "__main__":  # the background process
-    warm_up()
