@@ -1437,9 +1437,10 @@ def run(kernel, head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
     release the GIL). Each point is computed by the same compiled code either way, so
     results are bit-identical. Returns the kernel's count of bad points, summed.
 
-    A kernel not yet compiled is loaded from numba's on-disk cache; if it is not there, a
-    small call runs interpreted while a background process compiles it
-    (:mod:`wfc3gwcs.fast.warmup`), a large one compiles it here.
+    A kernel not yet compiled: the first small calls run it interpreted, then it is
+    loaded from numba's on-disk cache or, if it is not there, compiled by a background
+    process while small calls stay interpreted; a large call compiles it here
+    (:mod:`wfc3gwcs.fast.warmup`).
     """
     if kernel._can_compile:
         from .warmup import first_call
