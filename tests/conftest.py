@@ -4,18 +4,9 @@
 (``tests/test_docs.py``) and the tutorial notebooks (``docs/tutorials/*.ipynb``, collected
 by nbmake) carry the ``docs`` marker, so ``.ci/run`` runs them as a step of their own:
 ``python -m pytest -m "not docs"`` then ``python -m pytest -m docs``.
-
-The tests check the compiled kernels: a kernel not in numba's cache compiles in the test
-process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
-subprocesses), as it did before the interpreted first calls of issue 26; the tests of
-those (``tests/test_warmup.py``) switch them on where they test them.
 """
 
 from __future__ import annotations
-
-import os
-
-os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
 
 import numpy as np
 import pytest
@@ -40,3 +31,13 @@ def filter_chip(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20110622)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The tests check the compiled kernels: a kernel not in numba's cache compiles in the
+    test process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
+    subprocesses), as before the interpreted first calls of issue 26; the tests of those
+    (``tests/test_warmup.py``, ``tests/test_interpreted.py``) set what they test."""
+    import os
+
+    os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
