@@ -36,8 +36,9 @@ def rng():
 def pytest_configure(config: pytest.Config) -> None:
     """The tests check the compiled kernels: a kernel not in numba's cache compiles in the
     test process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
-    subprocesses), as before the interpreted first calls of issue 26; the tests of those
-    (``tests/test_warmup.py``, ``tests/test_interpreted.py``) set what they test."""
+    subprocesses), as before the interpreted first calls of issue 26, which
+    ``tests/test_warmup.py`` switches on and ``tests/test_interpreted.py`` calls
+    directly."""
     import os
 
     os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
