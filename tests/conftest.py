@@ -39,3 +39,14 @@ def filter_chip(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20110622)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The tests check the compiled kernels: a kernel not in numba's cache compiles in the
+    test process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
+    subprocesses), as before the interpreted first calls of issue 26, which
+    ``tests/test_warmup.py`` switches on and ``tests/test_interpreted.py`` calls
+    directly."""
+    import os
+
+    os.environ["WFC3GWCS_BACKGROUND_COMPILE"] = "0"
