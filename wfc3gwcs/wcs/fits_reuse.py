@@ -46,8 +46,8 @@ from astropy.wcs import WCS as FitsWCS
 from astropy.wcs import FITSFixedWarning
 from gwcs import WCS
 
-from ..solution import Solution, bundled_solution
-from .lookup import ChipFitsWCS, cd_form, wcs_to_fits
+from ..solution import Solution
+from .lookup import ChipFitsWCS, cd_form, wcs_record, wcs_to_fits
 from .pipeline import build_wcs
 from .pointing import Pointing
 
@@ -254,16 +254,8 @@ def reused_fits_wcs(wcs: WCS, *, solution: Solution | None = None, **kwargs
     at the cost of one fit per solution, chip and image geometry in a process. The error
     figures are the canonical fit's. Parameters as :func:`~wfc3gwcs.wcs.lookup.wcs_to_fits`.
     """
-    info = getattr(wcs, "wfc3gwcs_meta", None) or {}
-    missing = [k for k in ("filter", "chip", "shape", "ltv") if k not in info]
-    if missing:
-        raise ValueError(f"wcs.wfc3gwcs_meta lacks {missing}: give a WCS made by build_wcs or"
-                         " wcs_from_exposure")
+    info, sol = wcs_record(wcs, solution)
     filter, chip = info["filter"], int(info["chip"])
-    sol = bundled_solution(filter, chip) if solution is None else solution
-    if (sol.filter, sol.chip) != (filter, chip):
-        raise ValueError(f"solution is for {sol.filter} chip {sol.chip}; the WCS is {filter}"
-                         f" chip {chip}")
     canonical = _canonical(sol, info, kwargs)
     to_sky = wcs.get_transform("meta", "world")
     ra, dec = to_sky(*canonical.meta_at_crval)

@@ -414,6 +414,23 @@ def chip_fits_wcs(filter: str, chip: int, pointing: Pointing, *,
     return wcs_to_fits(truth, solution=solution, **kwargs)
 
 
+def wcs_record(wcs: WCS, solution: Solution | None = None) -> tuple[dict, Solution]:
+    """Return ``(wcs.wfc3gwcs_meta, solution)``: the record of a pipeline WCS (filter, chip,
+    shape, LTV) and the solution inside it (default the bundled one), refusing a WCS
+    without the record or a solution of another filter or chip."""
+    info = getattr(wcs, "wfc3gwcs_meta", None) or {}
+    missing = [k for k in ("filter", "chip", "shape", "ltv") if k not in info]
+    if missing:
+        raise ValueError(f"wcs.wfc3gwcs_meta lacks {missing}: give a WCS made by build_wcs or"
+                         " wcs_from_exposure")
+    filter, chip = info["filter"], int(info["chip"])
+    sol = bundled_solution(filter, chip) if solution is None else solution
+    if (sol.filter, sol.chip) != (filter, chip):
+        raise ValueError(f"solution is for {sol.filter} chip {sol.chip}; the WCS is {filter}"
+                         f" chip {chip}")
+    return info, sol
+
+
 def wcs_to_fits(wcs: WCS, *, solution: Solution | None = None, **kwargs) -> ChipFitsWCS:
     """Return the FITS WCS (TAN-SIP + look-up tables) approximating a pipeline WCS.
 
@@ -433,17 +450,9 @@ def wcs_to_fits(wcs: WCS, *, solution: Solution | None = None, **kwargs) -> Chip
 
     from .transforms import detector_to_meta, image_bounding_box
 
-    info = getattr(wcs, "wfc3gwcs_meta", None) or {}
-    missing = [k for k in ("filter", "chip", "shape", "ltv") if k not in info]
-    if missing:
-        raise ValueError(f"wcs.wfc3gwcs_meta lacks {missing}: give a WCS made by build_wcs or"
-                         " wcs_from_exposure")
+    info, sol = wcs_record(wcs, solution)
     filter, chip = info["filter"], int(info["chip"])
     shape, ltv = tuple(info["shape"]), tuple(info["ltv"])
-    sol = bundled_solution(filter, chip) if solution is None else solution
-    if (sol.filter, sol.chip) != (filter, chip):
-        raise ValueError(f"solution is for {sol.filter} chip {sol.chip}; the WCS is {filter}"
-                         f" chip {chip}")
     smooth = copy.deepcopy(wcs)
     smooth.set_transform("detector", "meta",
                          detector_to_meta(filter, chip, shape=shape, ltv=ltv,

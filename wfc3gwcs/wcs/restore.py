@@ -9,7 +9,6 @@ archived, so the restored WCS is the archived one to the last digit; stwcs's
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from astropy.io import fits
 
@@ -94,17 +93,9 @@ def restore_fits(src: str | os.PathLike, dst: str | os.PathLike, *,
     str
         The ``HDRNAME`` restored.
     """
-    from .update import _write_atomic
+    from .update import _write_atomic, checked_paths
 
-    src, dst = Path(src), Path(dst)
-    if not src.is_file():
-        raise FileNotFoundError(f"no such file: {src}")
-    if dst.exists() and not overwrite:
-        raise FileExistsError(f"{dst} exists; pass overwrite=True (command line:"
-                              " --overwrite) to replace it")
-    if dst.exists() and dst.resolve() == src.resolve():
-        raise ValueError(f"the output {dst} is the input: the source is never modified;"
-                         " give another output file")
+    src, dst = checked_paths(src, dst, overwrite)
     with fits.open(src, mode="readonly") as hdulist:
         name = _archived_name(hdulist) if hdrname is None else hdrname
         out = restore_wcs(hdulist, name)

@@ -323,6 +323,22 @@ def _provenance_cards(header: fits.Header, meta: dict) -> None:
             header["WGALREF"] = (str(align["reference"])[:68], "alignment reference")
 
 
+def checked_paths(src: str | os.PathLike, dst: str | os.PathLike, overwrite: bool
+                  ) -> tuple[Path, Path]:
+    """Return ``(src, dst)`` as paths, refusing a missing source, an existing output
+    without ``overwrite`` and an output that is the source (never modified)."""
+    src, dst = Path(src), Path(dst)
+    if not src.is_file():
+        raise FileNotFoundError(f"no such file: {src}")
+    if dst.exists() and not overwrite:
+        raise FileExistsError(f"{dst} exists; pass overwrite=True (command line:"
+                              " --overwrite) to replace it")
+    if dst.exists() and dst.resolve() == src.resolve():
+        raise ValueError(f"the output {dst} is the input: the source is never modified;"
+                         " give another output file")
+    return src, dst
+
+
 def _write_atomic(hdulist: fits.HDUList, dst: Path, overwrite: bool) -> None:
     """Write ``hdulist`` to ``dst`` with the package's one atomic writer (gzip if the name
     ends in ``.gz``)."""
@@ -479,15 +495,7 @@ def update_fits(src, dst: str | os.PathLike, *, solution=None,
         return _update_many(src, dst, scheduler=scheduler, jobs=jobs, progress=progress,
                             skip_existing=skip_existing, overwrite=overwrite,
                             solution=solutions_by_chip(solution), wcsname=wcsname, **kwargs)
-    src, dst = Path(src), Path(dst)
-    if not src.is_file():
-        raise FileNotFoundError(f"no such file: {src}")
-    if dst.exists() and not overwrite:
-        raise FileExistsError(f"{dst} exists; pass overwrite=True (command line:"
-                              " --overwrite) to replace it")
-    if dst.exists() and dst.resolve() == src.resolve():
-        raise ValueError(f"the output {dst} is the input: the source is never modified;"
-                         " give another output file")
+    src, dst = checked_paths(src, dst, overwrite)
     with fits.open(src, mode="readonly") as hdulist:
         result = fits_wcs_extensions(hdulist, solution=solution, wcsname=wcsname,
                                      exposure=exposure, **kwargs)
