@@ -23,6 +23,7 @@ _SOURCES: dict[str, tuple[str, ...]] = {
     ".fast.warmup": ("background_compile", "warm_up"),
     ".models": ("LithographicGrid", "LithographicTable", "PolynomialInverse", "TableInverse",
                 "fit_table"),
+    ".resample": ("GridWCS", "output_grid", "pixel_map"),
     ".solution": ("CHIPS", "FILTERS", "LinearTerms", "Solution", "bundled_solution"),
     ".wcs": ("Pointing", "PointingFit", "build_wcs", "fit_pointing", "wcs_from_exposure",
              "wcs_from_fits"),
@@ -47,6 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
         TableInverse,
         fit_table,
     )
+    from .resample import GridWCS, output_grid, pixel_map
     from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
     from .wcs import (
         Pointing,
@@ -97,6 +99,7 @@ def __dir__() -> list[str]:
 __all__ = [
     "CHIPS",
     "FILTERS",
+    "GridWCS",
     "LinearTerms",
     "LithographicGrid",
     "LithographicTable",
@@ -121,7 +124,9 @@ __all__ = [
     "fits_wcs_extensions",
     "import_gc_images",
     "load",
+    "output_grid",
     "pixel_area_map",
+    "pixel_map",
     "restore_fits",
     "restore_wcs",
     "save",

@@ -61,6 +61,7 @@ from .deferred_jit import Deferred, materialise, njit
 
 __all__ = [
     "FORWARD_DELTA",
+    "FORWARD_PLANE",
     "FORWARD_SKY",
     "INVERSE_SKY",
     "NO_BOX",
@@ -77,6 +78,8 @@ __all__ = [
     "jacobian",
     "run",
     "sky_params",
+    "tan_forward",
+    "tan_inverse",
     "tan_inverse_params",
 ]
 
@@ -85,6 +88,7 @@ N_PARAMS = 38
 #: ``mode`` bits of :func:`forward` and :func:`inverse`.
 USE_BOX = 1          # points outside ``box`` (astropy pixels) get ``fill``
 FORWARD_SKY = 2      # forward: continue meta -> tangent -> sky (outputs ra, dec in deg)
+FORWARD_PLANE = 4    # forward: continue meta -> another plane through the homography ``t``
 FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
 INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
@@ -677,10 +681,13 @@ _R0 = 180.0 / math.pi
 
 def sky_params(scale_x: float, scale_y: float, lon: float, lat: float,
                lon_pole: float) -> np.ndarray:
-    """Sky parameter vector from the arcsec -> deg scales and the rotation's angles (deg)."""
+    """Sky parameter vector from the arcsec -> deg scales and the rotation's angles (deg):
+    the scales, the tangent point and native pole longitude (rad), sin and cos of the
+    tangent point's latitude, then the tangent point in degrees (the series near it take
+    differences in degrees, exact for nearby points, before converting them)."""
     lat_r = math.radians(lat)
     return np.array([scale_x, scale_y, math.radians(lon), lat_r, math.radians(lon_pole),
-                     math.sin(lat_r), math.cos(lat_r)])
+                     math.sin(lat_r), math.cos(lat_r), float(lon), float(lat)])
 
 
 def tan_inverse_params(t: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -820,10 +827,10 @@ def _tan_to_sky_near(s, xi, eta):
     h = x * x / (math.sqrt(x * x + den * den) + den)
     r = x / den
     tau = (y - sd * h) / (1.0 + cd * h)
-    alpha = (s[2] + _atan_near(r)) * _R0
+    alpha = s[7] + _atan_near(r) * _R0
     alpha += 360.0 * (alpha < 0.0) - 360.0 * (alpha >= 360.0)
     far = (den <= 0.0) | (abs(r) > NEAR) | (abs(tau) > NEAR)
-    return alpha, (s[3] + _atan_near(tau)) * _R0, far
+    return alpha, s[8] + _atan_near(tau) * _R0, far
 
 
 @_inline
@@ -839,9 +846,9 @@ def _sky_to_meta_near(s, tinv, alpha, delta):
     ``w = cos e (1 - cos d0**2 va) + sin d0 cos d0 sin e va``; the map to the meta frame
     is linear in the two numerators (``tinv[10:16]``), so only ``1 / w`` is divided.
     """
-    a = alpha * _D2R - s[2]
+    a = (alpha - s[7]) * _D2R
     a += 2.0 * math.pi * ((a < -math.pi) * 1.0 - (a > math.pi) * 1.0)
-    e = delta * _D2R - s[3]
+    e = (delta - s[8]) * _D2R
     sd, cd = s[5], s[6]
     se, ce = _sin_near(e), 1.0 - _versin_near(e)
     sa, va = _sin_near(a), _versin_near(a)
@@ -853,10 +860,42 @@ def _sky_to_meta_near(s, tinv, alpha, delta):
             (tinv[13] * num_x + tinv[14] * num_y) * iw + tinv[15], far)
 
 
+@_inline
+def _homography(h, X, Y):
+    """``(x, y, far)``: the projective map ``h`` (3 x 3, row-major) of the point
+    ``(X, Y, 1)``; ``far`` where its third component is not positive (for the maps of
+    :mod:`wfc3gwcs.resample.homography`, a point more than 90 deg from the target's
+    tangent point, which a TAN projection does not reach)."""
+    w = h[6] * X + h[7] * Y + h[8]
+    iw = 1.0 / w
+    return (h[0] * X + h[1] * Y + h[2]) * iw, (h[3] * X + h[4] * Y + h[5]) * iw, w <= 0.0
+
+
+@_inline
+def _sky_pass(t, s, near, u, v, oa, ob, far, m):
+    """``(oa, ob)[:m]`` = (ra, dec) deg of the meta positions ``(u, v)[:m]``: the
+    branch-free series near the tangent point, then the general formulas where it does
+    not reach (``far``) or the native pole is not the usual one."""
+    nfar = m
+    if near:
+        nfar = 0
+        for k in range(m):  # branch-free
+            xi, eta = _meta_to_tan(t, u[k], v[k])
+            oa[k], ob[k], f = _tan_to_sky_near(s, xi, eta)
+            far[k] = f
+            nfar += f
+    for k in range(m if nfar else 0):
+        if far[k] or not near:
+            xi, eta = _meta_to_tan(t, u[k], v[k])
+            oa[k], ob[k] = _tan_to_sky(s, xi, eta)
+
+
 # -- the two kernels -------------------------------------------------------------------
 
 def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill):
-    """Detector (astropy pixels) -> meta (paper) or, with FORWARD_SKY, -> (ra, dec) deg.
+    """Detector (astropy pixels) -> meta (paper) or, with FORWARD_SKY, -> (ra, dec) deg or,
+    with FORWARD_PLANE, -> the plane of the homography ``t`` (:func:`_homography`: NaN
+    where it puts the point on the far side of the sky).
 
     Points off the chip, non-finite, or (with USE_BOX) outside ``box`` get ``fill`` in
     both outputs; returns their count. FORWARD_DELTA outputs the table values
@@ -870,6 +909,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     y_lo, y_hi = gf[ay[0]], gf[ay[0] + ay[1] - 1]
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
+    plane = (mode & FORWARD_PLANE) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     delta = (mode & FORWARD_DELTA) != 0
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
@@ -927,23 +967,21 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                 y1 = p[28] * xc + p[29] * yc + p[31]
                 u[k] = p[32] * x1 + p[33] * y1 + p[36]
                 v[k] = p[34] * x1 + p[35] * y1 + p[37]
-            if not sky:
+            if plane:
+                nfar = 0
+                for k in range(m):  # branch-free
+                    oa[k], ob[k], f = _homography(t, u[k], v[k])
+                    far[k] = f
+                    nfar += f
+                for k in range(m if nfar else 0):
+                    if far[k]:
+                        oa[k] = ob[k] = math.nan
+            elif not sky:
                 for k in range(m):
                     oa[k] = u[k]
                     ob[k] = v[k]
             else:
-                nfar = m
-                if near:
-                    nfar = 0
-                    for k in range(m):  # branch-free
-                        xi, eta = _meta_to_tan(t, u[k], v[k])
-                        oa[k], ob[k], f = _tan_to_sky_near(s, xi, eta)
-                        far[k] = f
-                        nfar += f
-                for k in range(m if nfar else 0):
-                    if far[k] or not near:
-                        xi, eta = _meta_to_tan(t, u[k], v[k])
-                        oa[k], ob[k] = _tan_to_sky(s, xi, eta)
+                _sky_pass(t, s, near, u, v, oa, ob, far, m)
         for k in range(m if nbad else 0):
             if not good[k]:
                 oa[k] = fill
@@ -1315,17 +1353,70 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
     return bad
 
 
+# -- the TAN plane alone: output grids (wfc3gwcs.resample) --------------------------------
+
+def _tan_forward(t, s, x, y, out_a, out_b):
+    """Plane -> (ra, dec) deg through :func:`_meta_to_tan` and the TAN deprojection of
+    ``s``: for a sky grid, ``t`` maps its pixels (astropy convention) to the tangent
+    plane (:func:`wfc3gwcs.resample.homography.grid_vectors`). Non-finite inputs give
+    NaN; returns 0 (no point is refused)."""
+    near = s[4] == math.pi
+    n = x.size
+    c = min(CHUNK, n)
+    u = _floats(c)
+    v = _floats(c)
+    far = _flags(c)
+    for lo in range(0, n, CHUNK):
+        m = min(CHUNK, n - lo)
+        xs, ys, oa, ob = x[lo:lo + m], y[lo:lo + m], out_a[lo:lo + m], out_b[lo:lo + m]
+        for k in range(m):  # the inputs (of any stride) into contiguous buffers
+            u[k] = xs[k]
+            v[k] = ys[k]
+        _sky_pass(t, s, near, u, v, oa, ob, far, m)
+    return 0
+
+
+def _tan_inverse(tinv, s, a_in, b_in, out_x, out_y):
+    """(ra, dec) deg -> the plane of :func:`_tan_forward` (``tinv``:
+    :func:`tan_inverse_params`). Points more than 90 deg from the tangent point and
+    non-finite inputs give NaN; returns their count."""
+    near = s[4] == math.pi
+    n = a_in.size
+    c = min(CHUNK, n)
+    far = _flags(c)
+    bad = 0
+    for lo in range(0, n, CHUNK):
+        m = min(CHUNK, n - lo)
+        ai, bi, ox, oy = a_in[lo:lo + m], b_in[lo:lo + m], out_x[lo:lo + m], out_y[lo:lo + m]
+        nfar = m
+        if near:
+            nfar = 0
+            for k in range(m):  # branch-free
+                ox[k], oy[k], f = _sky_to_meta_near(s, tinv, ai[k], bi[k])
+                far[k] = f
+                nfar += f
+        for k in range(m if nfar else 0):
+            if far[k] or not near:
+                xi, eta = _sky_to_tan(s, ai[k], bi[k])
+                ox[k], oy[k] = _tan_to_meta(tinv, xi, eta)
+        for k in range(m):
+            bad += not (ox[k] == ox[k])
+    return bad
+
+
 _inverse_point_c = _apart(_inverse_point)
 forward = _jit(_forward)
 inverse = _jit(_inverse)
 inverse_points = _jit(_inverse_points)
 jacobian = _jit(_jacobian)
+tan_forward = _jit(_tan_forward)
+tan_inverse = _jit(_tan_inverse)
 
 #: Placeholders for the kernels' optional array arguments: no box, no tangent-plane or sky
 #: step.
 NO_BOX = np.array([-np.inf, np.inf, -np.inf, np.inf])
 NO_T = np.zeros(10)
-NO_S = np.zeros(7)
+NO_S = np.zeros(9)
 for _a in (NO_BOX, NO_T, NO_S):
     _a.flags.writeable = False
 
@@ -1355,6 +1446,8 @@ def _signatures() -> dict:
                   out, f8, f8, i8, f8, f8, idx, i8),
         inverse_points: (vec, vec, grid, tab, tab, b1, f8, f8, vec, vec, vec, i8, pts, pts,
                          idx, out, out, f8, f8, i8, f8, f8),
+        tan_forward: (vec, vec, pts, pts, out, out),
+        tan_inverse: (vec, vec, pts, pts, out, out),
     }
 
 

@@ -63,7 +63,8 @@ INTERPRET_BUDGET: float = 0.75
 
 #: The kernels in the order the background process compiles them (the order a WCS
 #: job needs them in), by their name in :mod:`wfc3gwcs.fast.kernels`.
-KERNELS: tuple[str, ...] = ("forward", "inverse", "inverse_points", "jacobian")
+KERNELS: tuple[str, ...] = ("forward", "inverse", "inverse_points", "jacobian",
+                            "tan_forward", "tan_inverse")
 
 _LOCK = threading.RLock()
 _ENABLED: bool | None = None  # None: read ENV

@@ -41,7 +41,7 @@ from ..fast.layout import stages
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_points, shaped_pair
 from .frames import FRAME_NAMES
 
-__all__ = ["FastWCS"]
+__all__ = ["FastLaneWCS", "FastWCS"]
 
 
 def _plain(args) -> bool:
@@ -203,7 +203,84 @@ class _Plan:
         return self._sky_cache[1]
 
 
-class FastWCS(WCS):
+class FastLaneWCS(WCS):
+    """A :class:`gwcs.WCS` whose subclass evaluates plain numbers with a compiled kernel
+    (``_fast_plan()``: the kernel's plan, None if the pipeline is not the one it knows;
+    ``_plan_for(args, kwargs)``: the plan if a call with these arguments can use it): the
+    high-level calls on a celestial world frame go straight to it.
+    :class:`FastWCS` and :class:`~wfc3gwcs.resample.grid.GridWCS` are such WCSs."""
+
+    def _fast_plan(self):  # pragma: no cover - subclasses say
+        return None
+
+    def _plan_for(self, args, kwargs):
+        """The plan if the call can take the fast path: two plain (non-dask) inputs and
+        no extra keywords; else None."""
+        if kwargs or len(args) != 2:
+            return None
+        a, b = args
+        if not (type(a) is float and type(b) is float) and (
+                not _plain(args) or is_dask(a) or is_dask(b)):
+            return None
+        return self._fast_plan()
+
+    def pixel_to_world(self, *pixel_arrays):
+        """As :meth:`gwcs.WCS.pixel_to_world` (the same ``SkyCoord``); for plain numbers
+        the coordinates are built straight from a ``UnitSphericalRepresentation`` of the
+        fast path's (ra, dec), not through the generic high-level machinery (~60 us less
+        a call)."""
+        ref = self._celestial_frame()
+        if (ref is None or len(pixel_arrays) != 2 or not all(type(a) in _BARE for a in
+                                                             pixel_arrays)
+                or self._plan_for(pixel_arrays, {}) is None):
+            return super().pixel_to_world(*pixel_arrays)
+        import astropy.units as u
+        from astropy.coordinates import SkyCoord, UnitSphericalRepresentation
+
+        ra, dec = self(*pixel_arrays)
+        rep = UnitSphericalRepresentation(np.asarray(ra) << u.deg, np.asarray(dec) << u.deg,
+                                          copy=False)
+        return SkyCoord(ref.realize_frame(rep), copy=False)
+
+    def world_to_pixel(self, *world_objects):
+        """As :meth:`gwcs.WCS.world_to_pixel`; a ``SkyCoord`` already in the world frame
+        (ICRS) is not put through ``transform_to`` (an identity costing ~120 us)."""
+        ref = self._celestial_frame()
+        if ref is not None and len(world_objects) == 1 and self._fast_plan() is not None:
+            values = _lonlat_in(world_objects[0], ref)
+            if values is not None:
+                return self.world_to_pixel_values(*values)
+        return super().world_to_pixel(*world_objects)
+
+    def _celestial_frame(self):
+        """The astropy frame (without data) of the world frame if it is a
+        ``CelestialFrame`` of (lon, lat) in degrees, the one gwcs builds ``SkyCoord``
+        objects in; else None (the generic high-level evaluation is used)."""
+        frame = self.output_frame
+        cached = getattr(self, "_celestial_cache", None)
+        if cached is not None and cached[0] is frame:
+            return cached[1]
+        ref = None
+        try:
+            classes = frame.world_axis_object_classes
+            (key, (cls, args, kw)), = classes.items()
+            components = [c[:2] for c in frame.world_axis_object_components]
+            import astropy.units as u
+            from astropy.coordinates import SkyCoord
+
+            if (cls is SkyCoord and not args and set(kw) == {"frame", "unit"}
+                    and kw["frame"] is frame.reference_frame
+                    and tuple(kw["unit"]) == (u.deg, u.deg)
+                    and tuple(frame.axes_order) == (0, 1)
+                    and components == [(key, 0), (key, 1)]):
+                ref = kw["frame"]
+        except (AttributeError, TypeError, ValueError):
+            ref = None
+        self._celestial_cache = (frame, ref)
+        return ref
+
+
+class FastWCS(FastLaneWCS):
     """A :class:`gwcs.WCS` of the ``detector -> meta -> tangent -> world`` pipeline whose
     evaluation in both directions is one fused compiled kernel.
 
@@ -307,72 +384,6 @@ class FastWCS(WCS):
                     (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
                     (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return shaped_pair(out_x, out_y, shape, mask)
-
-    def pixel_to_world(self, *pixel_arrays):
-        """As :meth:`gwcs.WCS.pixel_to_world` (the same ``SkyCoord``); for plain numbers
-        the coordinates are built straight from a ``UnitSphericalRepresentation`` of the
-        fast path's (ra, dec), not through the generic high-level machinery (~60 us less
-        a call)."""
-        ref = self._celestial_frame()
-        if (ref is None or len(pixel_arrays) != 2 or not all(type(a) in _BARE for a in
-                                                             pixel_arrays)
-                or self._plan_for(pixel_arrays, {}) is None):
-            return super().pixel_to_world(*pixel_arrays)
-        import astropy.units as u
-        from astropy.coordinates import SkyCoord, UnitSphericalRepresentation
-
-        ra, dec = self(*pixel_arrays)
-        rep = UnitSphericalRepresentation(np.asarray(ra) << u.deg, np.asarray(dec) << u.deg,
-                                          copy=False)
-        return SkyCoord(ref.realize_frame(rep), copy=False)
-
-    def world_to_pixel(self, *world_objects):
-        """As :meth:`gwcs.WCS.world_to_pixel`; a ``SkyCoord`` already in the world frame
-        (ICRS) is not put through ``transform_to`` (an identity costing ~120 us)."""
-        ref = self._celestial_frame()
-        if ref is not None and len(world_objects) == 1 and self._fast_plan() is not None:
-            values = _lonlat_in(world_objects[0], ref)
-            if values is not None:
-                return self.world_to_pixel_values(*values)
-        return super().world_to_pixel(*world_objects)
-
-    def _celestial_frame(self):
-        """The astropy frame (without data) of the world frame if it is a
-        ``CelestialFrame`` of (lon, lat) in degrees, the one gwcs builds ``SkyCoord``
-        objects in; else None (the generic high-level evaluation is used)."""
-        frame = self.output_frame
-        cached = getattr(self, "_celestial_cache", None)
-        if cached is not None and cached[0] is frame:
-            return cached[1]
-        ref = None
-        try:
-            classes = frame.world_axis_object_classes
-            (key, (cls, args, kw)), = classes.items()
-            components = [c[:2] for c in frame.world_axis_object_components]
-            import astropy.units as u
-            from astropy.coordinates import SkyCoord
-
-            if (cls is SkyCoord and not args and set(kw) == {"frame", "unit"}
-                    and kw["frame"] is frame.reference_frame
-                    and tuple(kw["unit"]) == (u.deg, u.deg)
-                    and tuple(frame.axes_order) == (0, 1)
-                    and components == [(key, 0), (key, 1)]):
-                ref = kw["frame"]
-        except (AttributeError, TypeError, ValueError):
-            ref = None
-        self._celestial_cache = (frame, ref)
-        return ref
-
-    def _plan_for(self, args, kwargs) -> _Plan | None:
-        """The plan if the call can take the fast path: two plain (non-dask) inputs and no
-        extra keywords; else None."""
-        if kwargs or len(args) != 2:
-            return None
-        a, b = args
-        if not (type(a) is float and type(b) is float) and (
-                not _plain(args) or is_dask(a) or is_dask(b)):
-            return None
-        return self._fast_plan()
 
 
 #: Input types the high-level fast lane takes as they are (no masks, units or dask).
