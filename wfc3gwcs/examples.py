@@ -9,7 +9,9 @@ from .models.lithographic import LithographicGrid, LithographicTable
 from .solution import Solution, bundled_solution
 
 __all__ = [
+    "example_grid",
     "example_model",
+    "example_tan_target",
     "example_solution_with_tables",
     "example_table",
     "example_wcs",
@@ -68,3 +70,35 @@ def example_wcs(filter: str = "F606W", chip: int = 1, *, orientation: float = 14
     from .wcs import Pointing, build_wcs
 
     return build_wcs(filter, chip, Pointing(ra, dec, orientation), shape=shape, ltv=ltv)
+
+
+def example_tan_target(*, scale: float = 0.04, rotation: float = 17.0,
+                       shape: tuple[int, int] = (4500, 4500),
+                       center: tuple[float, float] = (201.7005864, -47.4814162)):
+    """Return a canonical drizzle/reproject output WCS: an ``astropy.wcs.WCS``
+    ``RA---TAN``/``DEC--TAN`` of ``scale`` arcsec/px, +y at position angle ``rotation``
+    deg, ``shape`` ``(ny, nx)`` with the tangent point ``center`` (deg) at its middle,
+    covering :func:`example_wcs`'s chips (FITS ``CRPIX``: 1-based)."""
+    import math
+
+    from astropy.wcs import WCS
+
+    s = scale / 3600.0
+    c, sn = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
+    w = WCS(naxis=2)
+    w.wcs.ctype = ["RA---TAN", "DEC--TAN"]
+    w.wcs.crval = list(center)
+    w.wcs.cd = [[-s * c, s * sn], [s * sn, s * c]]
+    w.wcs.crpix = [(shape[1] + 1) / 2.0, (shape[0] + 1) / 2.0]
+    w.wcs.radesys = "ICRS"
+    w.wcs.set()
+    w.pixel_shape = (shape[1], shape[0])
+    return w
+
+
+def example_grid(**kwargs):
+    """Return :func:`wfc3gwcs.output_grid` ``(like=example_tan_target(**kwargs))``: the
+    same grid as a :class:`~wfc3gwcs.resample.grid.GridWCS`."""
+    from .resample import output_grid
+
+    return output_grid(like=example_tan_target(**kwargs))

@@ -15,7 +15,8 @@ wherever it sits in a tree) back into a ``FusedChain``, so a loaded model is aga
 The same holds for :class:`~wfc3gwcs.wcs.fastwcs.FastWCS` (a ``gwcs.WCS`` evaluated by one
 kernel per direction): it is written as a plain ``gwcs.WCS`` (gwcs's own tag) and
 :func:`restore_fast_path_wcs` makes it a ``FastWCS`` again on reading when its pipeline is
-the one :func:`wfc3gwcs.build_wcs` makes.
+the one :func:`wfc3gwcs.build_wcs` makes; likewise a sky grid of
+:func:`wfc3gwcs.output_grid` (``GridWCS``).
 """
 
 from __future__ import annotations
@@ -110,10 +111,11 @@ def restore_fast_path_tree(model):
 
 
 class FastWCSConverter(Converter):
-    """Write a ``FastWCS`` as the plain ``gwcs.WCS`` of the same steps (gwcs's tag)."""
+    """Write a ``FastWCS`` or a ``GridWCS`` as the plain ``gwcs.WCS`` of the same steps
+    (gwcs's tag)."""
 
     tags: tuple[str, ...] = ()
-    types = ("wfc3gwcs.wcs.fastwcs.FastWCS",)
+    types = ("wfc3gwcs.wcs.fastwcs.FastWCS", "wfc3gwcs.resample.grid.GridWCS")
 
     def select_tag(self, obj, tags, ctx) -> None:
         return None
@@ -132,7 +134,7 @@ class FastWCSConverter(Converter):
 def restore_fast_path_wcs(wcs):
     """Fuse the step transforms of a loaded ``gwcs.WCS`` (:func:`restore_fast_path_tree`)
     and, if its pipeline is the one :func:`wfc3gwcs.build_wcs` makes, return it as a
-    ``FastWCS``."""
+    ``FastWCS``; if it is the one of :func:`wfc3gwcs.output_grid`, as a ``GridWCS``."""
     from gwcs import WCS
 
     for step in wcs.pipeline:
@@ -146,5 +148,10 @@ def restore_fast_path_wcs(wcs):
         return wcs
     fast = FastWCS(list(wcs.pipeline), name=wcs.name)
     fast.pixel_shape = wcs.pixel_shape
-    plan = getattr(fast, "_fast_plan", None)
-    return fast if plan is not None and plan() is not None else wcs
+    if fast._fast_plan() is not None:
+        return fast
+    from ..resample.grid import GridWCS
+
+    grid = GridWCS(list(wcs.pipeline), name=wcs.name)
+    grid.pixel_shape = wcs.pixel_shape
+    return grid if grid._fast_plan() is not None else wcs

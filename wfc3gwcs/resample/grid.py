@@ -31,6 +31,7 @@ from astropy.modeling.models import (
 )
 
 from ..fast import kernels
+from ..fast.fused import is_dask, lazy_pair
 from ..fast.layout import stages
 from ..fast.pieces import shaped_pair
 from ..wcs.fastwcs import FastLaneWCS, _points
@@ -114,6 +115,9 @@ class GridWCS(FastLaneWCS):
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
+            if _lazy(args, kwargs, self):
+                return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
+                                                   fill_value=fill_value), *args)
             return super().__call__(*args, with_bounding_box=with_bounding_box,
                                     fill_value=fill_value, **kwargs)
         x, y, shape, mask = _points(args)
@@ -125,6 +129,9 @@ class GridWCS(FastLaneWCS):
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
+            if _lazy(args, kwargs, self):
+                return lazy_pair(lambda a, b: self.invert(
+                    a, b, with_bounding_box=with_bounding_box, fill_value=fill_value), *args)
             return super().invert(*args, with_bounding_box=with_bounding_box,
                                   fill_value=fill_value, **kwargs)
         a, d, shape, mask = _points(args)
@@ -180,6 +187,12 @@ class GridWCS(FastLaneWCS):
             header.insert(0, ("NAXIS2", int(self.pixel_shape[1]), "grid rows"))
             header.insert(0, ("NAXIS1", int(self.pixel_shape[0]), "grid columns"))
         return header
+
+
+def _lazy(args, kwargs, grid: GridWCS) -> bool:
+    """Two dask inputs for a grid the kernels evaluate: chunk by chunk."""
+    return (len(args) == 2 and not kwargs and any(map(is_dask, args))
+            and grid._fast_plan() is not None)
 
 
 def _grid(ref: np.ndarray, cd: np.ndarray, crval: np.ndarray, lon_pole: float,

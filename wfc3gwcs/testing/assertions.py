@@ -191,6 +191,19 @@ def assert_roundtrip(obj: Any, directory: Path) -> Any:
             assert step_a.frame.name == step_e.frame.name
             assert step_a.frame.axes_names == step_e.frame.axes_names
         assert loaded.output_frame.reference_frame == obj.output_frame.reference_frame
+        assert loaded.pixel_shape == obj.pixel_shape
+        if obj.bounding_box is None:  # a sky grid (output_grid): over its pixels
+            assert loaded.bounding_box is None
+            fe, fa = obj.forward_transform, loaded.forward_transform
+            assert [type(m) for m in fe.traverse_postorder()] == [
+                type(m) for m in fa.traverse_postorder()]
+            assert np.array_equal(fe.parameters, fa.parameters)
+            nx, ny = obj.pixel_shape
+            y, x = (a.ravel() for a in np.mgrid[-0.5:ny - 0.5:17j, -0.5:nx - 0.5:23j])
+            world_e, world_a = obj(x, y), loaded(x, y)
+            assert_bit_identical(world_e, world_a, "wcs(x, y)")
+            assert_bit_identical(obj.invert(*world_e), loaded.invert(*world_e), "wcs.invert")
+            return loaded
         assert loaded.bounding_box.bounding_box() == obj.bounding_box.bounding_box()
         assert_same_model(obj.forward_transform, loaded.forward_transform, "forward_transform")
         x, y = sample_inputs(obj.forward_transform)

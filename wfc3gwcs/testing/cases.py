@@ -131,4 +131,7 @@ def wcs_cases() -> list[Case]:
     if hasattr(wfc3gwcs, "build_wcs") and example_wcs is not None:
         cases += [("build_wcs-F606W-chip1", lambda: example_wcs("F606W", 1)),
                   ("build_wcs-F814W-chip2", lambda: example_wcs("F814W", 2))]
+    example_grid = getattr(wfc3gwcs.examples, "example_grid", None)
+    if example_grid is not None:  # a sky grid of wfc3gwcs.output_grid
+        cases.append(("output_grid", lambda: example_grid(shape=(300, 400))))
     return cases
