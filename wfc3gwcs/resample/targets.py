@@ -36,7 +36,7 @@ def check_celestial(wcs: Any, what: str) -> None:
     except (AttributeError, TypeError) as err:
         raise ValueError(f"{what} must be a WCS (astropy.wcs.WCS, gwcs.WCS or another APE 14 "
                          f"WCS); got {type(wcs).__name__}") from err
-    if npix != 2 or sorted(types) != sorted(_RA_DEC):
+    if npix != 2 or sorted(map(str, types)) != sorted(_RA_DEC):
         raise ValueError(f"{what} must have two pixel axes and two celestial world axes "
                          f"{_RA_DEC}; it has {npix} pixel axes and world axes {types}")
     if is_astropy_wcs(wcs):
