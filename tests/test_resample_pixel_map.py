@@ -214,8 +214,8 @@ def test_edits_to_the_source_are_followed():
     assert np.max(np.abs(after - before)) > 1.0
     assert np.max(np.abs(after - two_step(w, target))) <= 1e-8
     # a new solution (the chain's polynomial): followed too
-    poly = [m for m in w.get_transform("detector", "meta").traverse_postorder()
-            if m.__class__.__name__ == "Polynomial2D"][0]
+    poly = next(m for m in w.get_transform("detector", "meta").traverse_postorder()
+            if m.__class__.__name__ == "Polynomial2D")
     poly.c0_0 = poly.c0_0.value + 0.5
     edited = wfc3gwcs.pixel_map(w, target)
     assert np.max(np.abs(edited - after)) > 0.1
@@ -239,7 +239,7 @@ def test_bad_inputs_are_refused_with_what_is_accepted(chip1, target):
         wfc3gwcs.pixel_map(chip1, cube)
     plane = WCS(naxis=2)
     plane.wcs.ctype = ["LINEAR", "LINEAR"]
-    with pytest.raises(ValueError, match="pos.eq.ra"):
+    with pytest.raises(ValueError, match=r"pos\.eq\.ra"):
         wfc3gwcs.pixel_map(chip1, plane)
     galactic = WCS(naxis=2)
     galactic.wcs.ctype = ["GLON-TAN", "GLAT-TAN"]
@@ -254,7 +254,7 @@ def test_bad_inputs_are_refused_with_what_is_accepted(chip1, target):
         wfc3gwcs.pixel_map(chip1, target, out=np.empty((2051, 4096, 2), np.float32))
     with pytest.raises(ValueError, match=r"got shape \(10, 10, 2\)"):
         wfc3gwcs.pixel_map(chip1, target, out=np.empty((10, 10, 2)))
-    with pytest.raises(TypeError, match="numpy.ndarray"):
+    with pytest.raises(TypeError, match=r"numpy\.ndarray"):
         wfc3gwcs.pixel_map(chip1, target, out=[[0.0]])
     shapeless = copy.deepcopy(chip1)
     shapeless.bounding_box = None

@@ -11,9 +11,9 @@ from .solution import Solution, bundled_solution
 __all__ = [
     "example_grid",
     "example_model",
-    "example_tan_target",
     "example_solution_with_tables",
     "example_table",
+    "example_tan_target",
     "example_wcs",
     "full_chip_grid",
 ]

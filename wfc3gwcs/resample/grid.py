@@ -267,12 +267,13 @@ def output_grid(*sources: Any, like=None, pixel_scale: float | None = None,
         px).
     pixel_scale : float, optional
         Arcsec per grid pixel; default the sources' (the mean of their pixel scales at
-        their centres, 0.0396"/px for WFC3/UVIS).
+        their centres, ~0.0395"/px for WFC3/UVIS).
     rotation : float
         Position angle (deg, east of north) of the grid's +y axis; 0 (default): north up,
         east to the left (``CD = [[-s, 0], [0, s]]``).
     padding : float
-        Grid pixels left free around the sources' footprint on each side (default 2).
+        Grid pixels left free around the sources' footprint on each side (default 2; up
+        to one more on the upper sides, the rounding to whole pixels).
     center : (float, float), optional
         (ra, dec) deg of the tangent point; default the mean direction of the footprint.
     shape : (int, int), optional
@@ -284,7 +285,8 @@ def output_grid(*sources: Any, like=None, pixel_scale: float | None = None,
     -------
     GridWCS
         Pixels in the astropy convention (centre of the first pixel at 0): the sources'
-        footprint lies within ``[padding - 0.5, n - padding - 0.5]`` on each axis.
+        footprint (the outer edges of the sources' edge pixels) starts at ``padding - 0.5``
+        and ends at most at ``n - padding - 0.5`` on each axis.
     """
     if like is not None:
         if sources:
@@ -308,8 +310,10 @@ def output_grid(*sources: Any, like=None, pixel_scale: float | None = None,
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("the sources' footprint reaches 90 deg from the grid's centre: "
                          "no TAN grid covers it")
-    lo = np.array([x.min(), y.min()]) - 0.5 - padding
-    hi = np.array([x.max(), y.max()]) + 0.5 + padding
+    # the grid's outer edges: ``padding`` pixels beyond the footprint (far side: up to
+    # one more, the rounding to whole pixels)
+    lo = np.array([x.min(), y.min()]) - padding
+    hi = np.array([x.max(), y.max()]) + padding
     n = np.maximum(np.ceil(hi - lo - 1e-9).astype(int), 1)
     ref = -lo - 0.5  # pixel centres 0..n-1 span [lo, lo + n]
     return _grid(ref, cd, np.array([ra0, dec0]), 180.0, (int(n[1]), int(n[0])), name)
