@@ -1131,6 +1131,50 @@ def _inverse_limits(g, box, mode, s):
     return gf, gi, ax, ay, chip, lim, (mode & INVERSE_SKY) != 0, near
 
 
+#: Points a call of :func:`_inverse` must have for it to bound the chip's image first
+#: (:func:`_reject_box`: ~10 us) and give points outside the bound ``fill`` at once.
+REJECT_MIN = CHUNK
+
+
+@_apart
+def _reject_box(p, x_lo, x_hi, y_lo, y_hi, grow):
+    """``(ok, x0, x1, y0, y1)``: a box of the polynomial's corrected frame (paper) outside
+    which no point has a table-corrected preimage within ``grow`` px of the chip
+    ``[x_lo, x_hi] x [y_lo, y_hi]``, so none a raw preimage on the chip (``grow`` >= the
+    table's largest value plus the edge slack). ``xc = u + P_a(u, v)`` increases with
+    ``u`` where ``1 + dP_a/du > 0`` (checked on a 17 x 9 grid, >= 0.5: the solutions'
+    are within 0.01 of 1), so its extremes are on the left and right edges, sampled every
+    ~33 px (between samples the polynomials' curvature, < 1e-5 /px, moves them < 0.002
+    px; the box is 1 px wider); likewise ``yc``. ``ok`` is False, and nothing is
+    rejected, for a polynomial that is not so monotonic or not finite."""
+    u0, u1 = x_lo - grow, x_hi + grow
+    v0, v1 = y_lo - grow, y_hi + grow
+    for i in range(17):
+        for j in range(9):
+            u = u0 + (u1 - u0) * (i / 16.0)
+            v = v0 + (v1 - v0) * (j / 8.0)
+            s = (u + p[2]) * p[4]
+            t = (v + p[3]) * p[5]
+            dxs = _poly_grad(p, 6, s, t)[0]
+            dyt = _poly_grad(p, 16, s, t)[1]
+            if not (1.0 + dxs * p[4] >= 0.5 and 1.0 + dyt * p[5] >= 0.5):
+                return False, 0.0, 0.0, 0.0, 0.0
+    bx0, bx1, by0, by1 = math.inf, -math.inf, math.inf, -math.inf
+    n = 64
+    for i in range(n + 1):
+        f = i / n
+        u = u0 + (u1 - u0) * f
+        v = v0 + (v1 - v0) * f
+        bx0 = min(bx0, _poly_step(p, u0, v)[0])
+        bx1 = max(bx1, _poly_step(p, u1, v)[0])
+        by0 = min(by0, _poly_step(p, u, v0)[1])
+        by1 = max(by1, _poly_step(p, u, v1)[1])
+    if not (math.isfinite(bx0) and math.isfinite(bx1) and math.isfinite(by0)
+            and math.isfinite(by1)):
+        return False, 0.0, 0.0, 0.0, 0.0
+    return True, bx0 - 1.0, bx1 + 1.0, by0 - 1.0, by1 + 1.0
+
+
 def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
              out_y, fill, tol, max_iter, zone_slack, edge_slack, pending, start):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
@@ -1170,6 +1214,13 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
     xt, yt = xc, yc
     slow = _flags(c)
     keep = _flags(c)
+    off = _flags(c)
+    # points whose corrected position is outside the bound of the chip's image: fill,
+    # without the per-point path (an output grid around a chip is mostly such points)
+    reject, rx0, rx1, ry0, ry1 = False, 0.0, 0.0, 0.0, 0.0
+    if n - start >= REJECT_MIN:
+        reject, rx0, rx1, ry0, ry1 = _reject_box(p, x_lo, x_hi, y_lo, y_hi,
+                                                 edge_slack + reach)
     bad = 0
     npend = 0
     for lo in range(start, n, CHUNK):
@@ -1200,6 +1251,12 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         # tol``, else NaN: the per-point path below
         for k in range(m):
             xc[k], yc[k] = _affine_inverses(q, xc[k], yc[k])
+        noff = 0
+        if reject:
+            for k in range(m):  # branch-free
+                o = (xc[k] < rx0) | (xc[k] > rx1) | (yc[k] < ry0) | (yc[k] > ry1)
+                off[k] = o
+                noff += o
         for k in range(m):
             u0[k], v0[k] = _poly_seed(q, p, xc[k], yc[k])
         for k in range(m):
@@ -1222,6 +1279,9 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
         k = 0
         while use_table and k < m:
             u, v = u0[k], v0[k]  # NaN: the polynomial's per-point path
+            if noff and off[k]:  # rejected: no table to look up
+                k += 1
+                continue
             if not (u > sx_lo and u < sx_hi and v > sy_lo and v < sy_hi):
                 if abs(u) < 1e15 and abs(v) < 1e15:  # (else NaN or far off any chip)
                     zx, i0 = _own_cell(gf, gi, ax, u)
@@ -1275,7 +1335,11 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
                 xt[j] = x if ok else math.nan
                 yt[j] = y
             k = e
-        # every point's xt is written above, NaN where the per-point path takes over
+        # every point's xt is written above, NaN where the per-point path takes over;
+        # the rejected points: far off every pixel (fill below, not the per-point path)
+        for k in range(m if noff else 0):
+            if off[k]:
+                xt[k] = math.inf
         nslow = 0
         for k in range(m):
             b = xt[k] != xt[k]
