@@ -109,7 +109,8 @@ def main() -> None:
           f"({abs(np.isfinite(a).sum() - np.isfinite(g).sum()) / both.sum():.2e} apart)")
     rel = np.abs(g[both] - a[both]) / np.abs(a[both])
     print(f"  |ours - astropy| / astropy: median {np.median(rel):.1e}, 99.9 % "
-          f"{np.quantile(rel, 0.999):.1e} (the FITS WCS's own error, largest at the lines)")
+          f"{np.quantile(rel, 0.999):.1e}, {np.mean(rel <= 1e-5) * 100:.2f} % of the pixels "
+          "within 1e-5 (the rest: the FITS WCS's own error next to the lithographic lines)")
     same = results["ours-tan"]
     fin = np.isfinite(same)
     print(f"  onto output_grid vs onto astropy TAN (both our WCS in): coverage equal "

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-TUTORIALS = ("attach_wcs", "two_epoch_astrometry", "asdf_sharing")
+TUTORIALS = ("attach_wcs", "two_epoch_astrometry", "asdf_sharing", "resampling")
 
 
 @pytest.mark.docs

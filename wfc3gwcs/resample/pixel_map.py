@@ -129,8 +129,9 @@ def mapper(source: Any, target: Any) -> _Mapper:
             return _ToPlane(source, plan, plane_of_astropy(wcsprm))
         from .grid import GridWCS
 
-        if isinstance(target, GridWCS) and target._plan_for((0.0, 0.0), {}) is not None:
-            return _ToPlane(source, plan, target._fast_plan().plane())
+        gplan = target._plan_for((0.0, 0.0), {}) if isinstance(target, GridWCS) else None
+        if gplan is not None:
+            return _ToPlane(source, plan, gplan.plane())
         tplan = target._fast_plan() if isinstance(target, FastWCS) else None
         if tplan is not None:
             return _ToChip(source, plan, target, tplan)
