@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "update", "restore",
-                             "plot")
+                             "pixmap", "plot")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -179,10 +179,15 @@ class GridWCS(FastLaneWCS):
         header = self.to_astropy().to_header()
         for key in ("PC1_1", "PC1_2", "PC2_1", "PC2_2", "CDELT1", "CDELT2"):
             header.remove(key, ignore_missing=True)
-        _, cd, _, _ = self._parameters()
+        # every number at full precision (wcslib's own header rounds to ~12 digits:
+        # 1e-7 px on a 4500 px grid)
+        ref, cd, crval, lon_pole = self._parameters()
         for i in range(2):
+            header[f"CRPIX{i + 1}"] = float(ref[i] + 1.0)  # astropy -> FITS (1-based)
+            header[f"CRVAL{i + 1}"] = float(crval[i])
             for j in range(2):
                 header[f"CD{i + 1}_{j + 1}"] = float(cd[i, j])
+        header["LONPOLE"] = lon_pole
         if self.pixel_shape is not None:
             header.insert(0, ("NAXIS2", int(self.pixel_shape[1]), "grid rows"))
             header.insert(0, ("NAXIS1", int(self.pixel_shape[0]), "grid columns"))
