@@ -201,6 +201,12 @@ def test_out_is_written_in_place(chip1, target):
     got = wfc3gwcs.pixel_map(sub, target, out=out)
     assert got is out
     assert np.array_equal(out, wfc3gwcs.pixel_map(sub, target))
+    # a full chip (the kernel writes the pairs straight into the rows of ``out``) and a
+    # view that is not C-ordered (through a buffer): the same numbers
+    full = wfc3gwcs.pixel_map(chip1, target)
+    strided = np.zeros((2051, 4096, 3))[..., 1:]
+    wfc3gwcs.pixel_map(chip1, target, out=strided)
+    assert np.array_equal(strided, full)
 
 
 def test_edits_to_the_source_are_followed():

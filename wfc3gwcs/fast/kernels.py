@@ -61,6 +61,7 @@ from .deferred_jit import Deferred, materialise, njit
 
 __all__ = [
     "FORWARD_DELTA",
+    "FORWARD_PAIRS",
     "FORWARD_PLANE",
     "FORWARD_SKY",
     "INVERSE_SKY",
@@ -90,6 +91,7 @@ USE_BOX = 1          # points outside ``box`` (astropy pixels) get ``fill``
 FORWARD_SKY = 2      # forward: continue meta -> tangent -> sky (outputs ra, dec in deg)
 FORWARD_PLANE = 4    # forward: continue meta -> another plane through the homography ``t``
 FORWARD_DELTA = 8    # forward: output the table values (dxt, dyt) only
+FORWARD_PAIRS = 16   # forward, with FORWARD_PLANE: (x, y) pairs into out_a (2 n values)
 INVERSE_SKY = 2      # inverse: inputs are (ra, dec) in deg
 
 #: Degree of the seed of the branch-free polynomial inverse: a polynomial in the
@@ -895,7 +897,9 @@ def _sky_pass(t, s, near, u, v, oa, ob, far, m):
 def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill):
     """Detector (astropy pixels) -> meta (paper) or, with FORWARD_SKY, -> (ra, dec) deg or,
     with FORWARD_PLANE, -> the plane of the homography ``t`` (:func:`_homography`: NaN
-    where it puts the point on the far side of the sky).
+    where it puts the point on the far side of the sky); with FORWARD_PAIRS too, written
+    as ``(x, y)`` pairs into ``out_a`` (``2 n`` values: the rows of drizzle's pixel map;
+    ``out_b`` unused).
 
     Points off the chip, non-finite, or (with USE_BOX) outside ``box`` get ``fill`` in
     both outputs; returns their count. FORWARD_DELTA outputs the table values
@@ -910,6 +914,7 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
     use_box = (mode & USE_BOX) != 0
     sky = (mode & FORWARD_SKY) != 0
     plane = (mode & FORWARD_PLANE) != 0
+    pairs = plane and (mode & FORWARD_PAIRS) != 0
     near = s[4] == math.pi  # the usual native pole: the series about the tangent point
     delta = (mode & FORWARD_DELTA) != 0
     cx_lo, cx_hi, cy_lo, cy_hi = 1.0, 0.0, 1.0, 0.0  # no cell yet
@@ -927,6 +932,8 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
         # views of the chunk: indexing them by k (not the arrays by lo + k, which numba
         # wraps if negative) lets the compiler vectorise the loops below
         xs, ys, oa, ob = x[lo:lo + m], y[lo:lo + m], out_a[lo:lo + m], out_b[lo:lo + m]
+        if pairs:
+            oa = out_a[2 * lo:2 * (lo + m)]
         nbad = 0
         for k in range(m):
             xi_, yi_ = xs[k], ys[k]
@@ -967,7 +974,16 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
                 y1 = p[28] * xc + p[29] * yc + p[31]
                 u[k] = p[32] * x1 + p[33] * y1 + p[36]
                 v[k] = p[34] * x1 + p[35] * y1 + p[37]
-            if plane:
+            if pairs:
+                nfar = 0
+                for k in range(m):  # branch-free
+                    oa[2 * k], oa[2 * k + 1], f = _homography(t, u[k], v[k])
+                    far[k] = f
+                    nfar += f
+                for k in range(m if nfar else 0):
+                    if far[k]:
+                        oa[2 * k] = oa[2 * k + 1] = math.nan
+            elif plane:
                 nfar = 0
                 for k in range(m):  # branch-free
                     oa[k], ob[k], f = _homography(t, u[k], v[k])
@@ -983,7 +999,9 @@ def _forward(p, g, tx, ty, use_table, t, s, box, mode, x, y, out_a, out_b, fill)
             else:
                 _sky_pass(t, s, near, u, v, oa, ob, far, m)
         for k in range(m if nbad else 0):
-            if not good[k]:
+            if not good[k] and pairs:
+                oa[2 * k] = oa[2 * k + 1] = fill
+            elif not good[k]:
                 oa[k] = fill
                 ob[k] = fill
         bad += nbad

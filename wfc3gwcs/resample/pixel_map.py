@@ -200,16 +200,22 @@ class _ToPlane(_Mapper):
             _put(out, 0, j1 - j0, i1 - i0, rows, k)
             return
         kernel = _ready(kernels.forward, n)
-        head = self._head()
+        head = (*self._head()[:-1], self.mode | kernels.FORWARD_PAIRS)
+        whole = out.flags.c_contiguous and i1 - i0 == out.shape[1]
 
         def band(b0: int, b1: int) -> None:
             per = _rows_per_block(i1 - i0)
             rows = _Rows(i0, i1, min(per, b1 - b0))
+            pairs = np.empty(2 * rows.x.size)
             for r0 in range(b0, b1, per):
                 r1 = min(r0 + per, b1)
                 k = rows.at(r0, r1)
-                kernel(*head, rows.x[:k], rows.y[:k], rows.a[:k], rows.b[:k], math.nan)
-                _put(out, r0 - j0, r1 - j0, i1 - i0, rows, k)
+                # whole rows of a C-ordered ``out``: the kernel writes the (x, y) pairs
+                # into it; else into a buffer, copied
+                dest = out[r0 - j0:r1 - j0].reshape(-1) if whole else pairs[:2 * k]
+                kernel(*head, rows.x[:k], rows.y[:k], dest, rows.b[:0], math.nan)
+                if not whole:
+                    out[r0 - j0:r1 - j0, :i1 - i0] = dest.reshape(r1 - r0, i1 - i0, 2)
 
         _bands(band, j0, j1)
 
