@@ -35,7 +35,7 @@ from .targets import check_celestial, is_astropy_wcs, source_shape, tan_wcsprm_o
 
 __all__ = ["pixel_map"]
 
-#: Points a block of rows holds at most (each thread's buffers: 4 x 2 MiB).
+#: Points a block of rows holds at most (each thread's buffers: 2-4 x 2 MiB).
 BLOCK_POINTS = 1 << 18
 
 #: Maps of fewer points run as one block in the calling thread (interpreted on a first
@@ -148,12 +148,13 @@ class _Mapper:
 class _Rows:
     """A block's pixel coordinates and output buffers (one per thread)."""
 
-    def __init__(self, i0: int, i1: int, rows: int):
+    def __init__(self, i0: int, i1: int, rows: int, outputs: bool = True):
         self.width = i1 - i0
         self.x = np.tile(np.arange(i0, i1, dtype=float), rows)
         self.y = np.empty(self.x.size)
-        self.a = np.empty(self.x.size)
-        self.b = np.empty(self.x.size)
+        n = self.x.size if outputs else 0
+        self.a = np.empty(n)
+        self.b = np.empty(n)
 
     def at(self, r0: int, r1: int) -> int:
         k = (r1 - r0) * self.width
@@ -205,13 +206,14 @@ class _ToPlane(_Mapper):
 
         def band(b0: int, b1: int) -> None:
             per = _rows_per_block(i1 - i0)
-            rows = _Rows(i0, i1, min(per, b1 - b0))
-            pairs = np.empty(2 * rows.x.size)
+            rows = _Rows(i0, i1, min(per, b1 - b0), outputs=False)
+            pairs = np.empty(0 if whole else 2 * rows.x.size)
             for r0 in range(b0, b1, per):
                 r1 = min(r0 + per, b1)
                 k = rows.at(r0, r1)
                 # whole rows of a C-ordered ``out``: the kernel writes the (x, y) pairs
-                # into it; else into a buffer, copied
+                # into it (a view: ``reshape`` of those rows never copies); else into a
+                # buffer, copied
                 dest = out[r0 - j0:r1 - j0].reshape(-1) if whole else pairs[:2 * k]
                 kernel(*head, rows.x[:k], rows.y[:k], dest, rows.b[:0], math.nan)
                 if not whole:
