@@ -874,6 +874,18 @@ def _homography(h, X, Y):
 
 
 @_inline
+def _sky_near_pass(s, tinv, a, b, ox, oy, far, m):
+    """``(ox, oy)[:m]`` = :func:`_sky_to_meta_near` of ``(a, b)[:m]`` (may be the same
+    arrays), ``far`` where the series do not reach; returns their count. Branch-free."""
+    nfar = 0
+    for k in range(m):
+        ox[k], oy[k], f = _sky_to_meta_near(s, tinv, a[k], b[k])
+        far[k] = f
+        nfar += f
+    return nfar
+
+
+@_inline
 def _sky_pass(t, s, near, u, v, oa, ob, far, m):
     """``(oa, ob)[:m]`` = (ra, dec) deg of the meta positions ``(u, v)[:m]``: the
     branch-free series near the tangent point, then the general formulas where it does
@@ -1251,13 +1263,7 @@ def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, 
             xc[k] = ai[k]
             yc[k] = bi[k]
         if sky:  # sky -> meta, in place (the general formulas read the inputs again)
-            nfar = m
-            if near:
-                nfar = 0
-                for k in range(m):  # branch-free
-                    xc[k], yc[k], f = _sky_to_meta_near(s, tinv, xc[k], yc[k])
-                    slow[k] = f
-                    nfar += f
+            nfar = _sky_near_pass(s, tinv, xc, yc, xc, yc, slow, m) if near else m
             # points beyond the series' reach: left to _inverse_points (NaN, so that the
             # passes below take them as slow)
             for k in range(m if nfar else 0):
@@ -1470,13 +1476,7 @@ def _tan_inverse(tinv, s, a_in, b_in, out_x, out_y):
     for lo in range(0, n, CHUNK):
         m = min(CHUNK, n - lo)
         ai, bi, ox, oy = a_in[lo:lo + m], b_in[lo:lo + m], out_x[lo:lo + m], out_y[lo:lo + m]
-        nfar = m
-        if near:
-            nfar = 0
-            for k in range(m):  # branch-free
-                ox[k], oy[k], f = _sky_to_meta_near(s, tinv, ai[k], bi[k])
-                far[k] = f
-                nfar += f
+        nfar = _sky_near_pass(s, tinv, ai, bi, ox, oy, far, m) if near else m
         for k in range(m if nfar else 0):
             if far[k] or not near:
                 xi, eta = _sky_to_tan(s, ai[k], bi[k])

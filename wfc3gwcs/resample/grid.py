@@ -37,7 +37,7 @@ from ..fast.pieces import shaped_pair
 from ..wcs.fastwcs import FastLaneWCS, _points
 from ..wcs.frames import detector_frame, world_frame
 from .homography import TanPlane, plane_of_vectors
-from .targets import celestial_tan_wcsprm, world_footprint
+from .targets import celestial_tan_wcsprm, checked_shape, world_footprint
 
 __all__ = ["GridWCS", "grid_from_astropy", "output_grid"]
 
@@ -230,18 +230,7 @@ def grid_from_astropy(wcs, shape: tuple[int, int] | None = None,
     cd = cd[[lng, lat], :]  # rows: intermediate world (lon, lat)
     ref = np.asarray(wcsprm.crpix, dtype=float) - 1.0  # FITS 1-based -> astropy
     crval = np.asarray(wcsprm.crval, dtype=float)[[lng, lat]]
-    return _grid(ref, cd, crval, float(wcsprm.lonpole), _shape(shape), name)
-
-
-def _shape(shape) -> tuple[int, int]:
-    try:
-        ny, nx = (int(n) for n in shape)
-    except (TypeError, ValueError):
-        raise ValueError(f"shape must be (ny, nx), two positive integers; got {shape!r}"
-                         ) from None
-    if ny < 1 or nx < 1:
-        raise ValueError(f"shape must be (ny, nx), two positive integers; got {shape!r}")
-    return ny, nx
+    return _grid(ref, cd, crval, float(wcsprm.lonpole), checked_shape(shape), name)
 
 
 def _mean_direction(ra: np.ndarray, dec: np.ndarray) -> tuple[float, float]:

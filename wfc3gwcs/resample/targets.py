@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["celestial_tan_wcsprm", "check_celestial", "is_astropy_wcs", "source_shape",
-           "tan_wcsprm_or_none", "world_footprint"]
+__all__ = ["celestial_tan_wcsprm", "check_celestial", "checked_shape", "is_astropy_wcs",
+           "source_shape", "tan_wcsprm_or_none", "world_footprint"]
 
 _RA_DEC = ("pos.eq.ra", "pos.eq.dec")
 
@@ -107,6 +107,11 @@ def source_shape(wcs: Any, shape: Sequence[int] | None) -> tuple[int, int]:
     if shape is None:
         raise ValueError(f"the source {type(wcs).__name__} has no array_shape (pixel_shape) "
                          "and no bounding box: pass shape=(ny, nx)")
+    return checked_shape(shape)
+
+
+def checked_shape(shape: Any) -> tuple[int, int]:
+    """``shape`` as ``(ny, nx)``, two positive integers, or ``ValueError`` naming it."""
     try:
         ny, nx = (int(n) for n in shape)
     except (TypeError, ValueError):
