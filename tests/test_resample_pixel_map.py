@@ -271,3 +271,33 @@ def test_bad_inputs_are_refused_with_what_is_accepted(chip1, target):
         wfc3gwcs.pixel_map(chip1, target, shape=(0, 5))
     with pytest.raises(ValueError, match="must be a WCS"):
         wfc3gwcs.pixel_map(chip1, "target.fits")
+
+
+def test_two_lazy_maps_do_not_share_keys():
+    da = pytest.importorskip("dask.array")
+    sub = example_wcs("F606W", 1, shape=(40, 50))
+    a = wfc3gwcs.pixel_map(sub, example_grid(), chunks=20)
+    b = wfc3gwcs.pixel_map(sub, example_grid(rotation=40.0), chunks=20)
+    got_a, got_b = da.compute(a, b)
+    assert np.array_equal(got_a, wfc3gwcs.pixel_map(sub, example_grid()))
+    assert np.array_equal(got_b, wfc3gwcs.pixel_map(sub, example_grid(rotation=40.0)))
+    assert not np.array_equal(got_a, got_b)
+
+
+def test_the_caller_s_target_is_never_changed():
+    """A plain gwcs target with a bounding box: mapped without it (calc_pixmap's
+    default), on a copy; the caller's WCS keeps its box."""
+    from gwcs import WCS as GWCS
+
+    sub = example_wcs("F606W", 1, shape=(60, 80), ltv=(-1000.0, -500.0))
+    chip = example_wcs("F606W", 1, ra=201.6905864 + 3e-4)
+    plain = GWCS(list(chip.pipeline))
+    plain.bounding_box = ((-0.5, 10.5), (-0.5, 10.5))  # far from where sub lands
+    before = plain.bounding_box.bounding_box()
+    assert isinstance(mapper(sub, plain), _TwoStep)
+    pm = wfc3gwcs.pixel_map(sub, plain)
+    assert plain.bounding_box.bounding_box() == before
+    assert np.isfinite(pm).all()  # no box: pixels outside it are not NaN
+    ref = calc_pixmap(sub, plain)
+    assert plain.bounding_box.bounding_box() == before
+    assert np.max(np.abs(pm - ref)) <= 1e-9

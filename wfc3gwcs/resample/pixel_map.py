@@ -21,8 +21,10 @@ where the point has no preimage on its image.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
+import uuid
 from typing import Any
 
 import numpy as np
@@ -116,8 +118,9 @@ def _lazy(source, target, ny, nx, chunks):
         mapper(source, target).fill(arr, j0, j1, i0, i1)
         return arr
 
-    return da.map_blocks(block, dtype=np.float64, chunks=normal,
-                         meta=np.empty((0, 0, 0)), name="wfc3gwcs-pixel-map")
+    # a name of its own: each lazy map reads the WCSs when computed, so no two share keys
+    return da.map_blocks(block, dtype=np.float64, chunks=normal, meta=np.empty((0, 0, 0)),
+                         name=f"wfc3gwcs-pixel-map-{uuid.uuid4().hex}")
 
 
 def mapper(source: Any, target: Any) -> _Mapper:
@@ -264,34 +267,29 @@ class _ToChip(_Mapper):
 
 class _TwoStep(_Mapper):
     """Any pair: ``source.pixel_to_world_values`` then ``target.world_to_pixel_values``,
-    world axes matched by their physical types, in blocks of rows; the target's bounding
-    box off while it runs (``calc_pixmap``'s ``disable_bbox="to"``)."""
+    world axes matched by their physical types, in blocks of rows; without the target's
+    bounding box (``calc_pixmap``'s ``disable_bbox="to"``), on a copy of the target (the
+    caller's object is never changed, so threads mapping at once do not race)."""
 
     def __init__(self, source, target):
         check_celestial(source, "source")
-        self.source, self.target = source, target
         src = list(source.world_axis_physical_types)
         self.order = [src.index(t) for t in target.world_axis_physical_types]
+        if not is_astropy_wcs(target) and getattr(target, "bounding_box", None) is not None:
+            target = copy.deepcopy(target)
+            target.bounding_box = None
+        self.source, self.target = source, target
 
     def fill(self, out, j0, j1, i0, i1):
         per = _rows_per_block(i1 - i0)
         rows = _Rows(i0, i1, min(per, j1 - j0))
-        target = self.target
-        bbox = None if is_astropy_wcs(target) else getattr(target, "bounding_box", None)
-        if bbox is not None:
-            target.bounding_box = None
-        try:
-            for r0 in range(j0, j1, per):
-                r1 = min(r0 + per, j1)
-                k = rows.at(r0, r1)
-                world = self.source.pixel_to_world_values(rows.x[:k], rows.y[:k])
-                world = [np.asarray(world[i], dtype=float) for i in self.order]
-                x, y = target.world_to_pixel_values(*world)
-                rows.a[:k], rows.b[:k] = x, y
-                _put(out, r0 - j0, r1 - j0, i1 - i0, rows, k)
-        finally:
-            if bbox is not None:
-                target.bounding_box = bbox
+        for r0 in range(j0, j1, per):
+            r1 = min(r0 + per, j1)
+            k = rows.at(r0, r1)
+            world = self.source.pixel_to_world_values(rows.x[:k], rows.y[:k])
+            world = [np.asarray(world[i], dtype=float) for i in self.order]
+            rows.a[:k], rows.b[:k] = self.target.world_to_pixel_values(*world)
+            _put(out, r0 - j0, r1 - j0, i1 - i0, rows, k)
 
 
 def _put(out: np.ndarray, a: int, b: int, width: int, rows: _Rows, k: int) -> None:
