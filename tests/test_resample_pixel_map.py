@@ -272,6 +272,13 @@ def test_bad_inputs_are_refused_with_what_is_accepted(chip1, target):
     with pytest.raises(ValueError, match="must be a WCS"):
         wfc3gwcs.pixel_map(chip1, "target.fits")
 
+    class Exposure:  # what wcs_from_exposure returns: the chips in a dict "wcs"
+        def __init__(self):
+            self.wcs = {"SCI,1": chip1, "SCI,2": chip1}
+
+    with pytest.raises(ValueError, match=r"one chip .*exposure.wcs\['SCI,1'\]"):
+        wfc3gwcs.pixel_map(Exposure(), target)
+
 
 def test_two_lazy_maps_do_not_share_keys():
     da = pytest.importorskip("dask.array")

@@ -77,6 +77,10 @@ def pixel_map(source: Any, target: Any, shape: tuple[int, int] | None = None, *,
         ``(i, j)``, both astropy convention (0-based); NaN where the source pixel is
         outside the source's bounding box or has no target pixel.
     """
+    chips = getattr(source, "wcs", None)
+    if isinstance(chips, dict):  # an ExposureWCS: one map per chip
+        raise ValueError(f"pixel_map maps one image: pass one chip of the exposure, one of "
+                         f"{[f'exposure.wcs[{k!r}]' for k in chips]}")
     check_celestial(target, "target")
     ny, nx = source_shape(source, shape)
     if chunks is not None:
