@@ -378,8 +378,11 @@ def test_portable_solution_keeps_its_numbers_and_provenance(tmp_path):
     assert doc["provenance"]["bibcode"] == "2011PASP..123..622B"
     assert doc["provenance"]["table_origin"] == solution.table_origin
     back = wfc3gwcs.load(path)
+    assert isinstance(back, wfc3gwcs.Solution) and back == solution
+    assert back.provenance == solution.provenance
     x, y = pixel_points(2, step=301.0)
-    for a, b in zip(back(x, y), wfc3gwcs.solution_model(solution)(x, y), strict=True):
+    for a, b in zip(wfc3gwcs.solution_model(back)(x, y), wfc3gwcs.solution_model(solution)(x, y),
+                    strict=True):
         np.testing.assert_array_equal(a, b)
 
 
@@ -441,8 +444,10 @@ def test_cli_export_portable(tmp_path):
     path = tmp_path / "p.asdf"
     assert CUSTOM_TAG not in path.read_bytes()
     back = wfc3gwcs.load(path)
+    assert back == bundled_solution("F606W", 1)
     x, y = pixel_points(1, step=211.0)
-    for a, b in zip(back(x, y), wfc3gwcs.distortion_model("F606W", 1)(x, y), strict=True):
+    for a, b in zip(wfc3gwcs.solution_model(back)(x, y),
+                    wfc3gwcs.distortion_model("F606W", 1)(x, y), strict=True):
         np.testing.assert_array_equal(a, b)
 
 

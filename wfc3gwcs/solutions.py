@@ -10,8 +10,12 @@ Every function that builds a model or a WCS from an image or a filter/chip (``co
   CCDCHIP=2; 2 = chip[2] = UVIS1), or a sequence of solutions (keyed by their own chip);
 * the result of :func:`~wfc3gwcs.self_calibrate` or :func:`~wfc3gwcs.import_gc_images`
   (anything with a ``solutions`` mapping or a ``solution`` attribute);
-* a path to an ASDF file written by :func:`~wfc3gwcs.save` holding one solution, or a
-  mapping or list of them; or a sequence of such paths.
+* a path to an ASDF file written by :func:`~wfc3gwcs.save` (``portable=True`` or not)
+  holding one solution, or a mapping or list of them; or a sequence of such paths.
+
+This module is the one place ``solution=`` is resolved: every function and command taking
+it (and :func:`~wfc3gwcs.self_calibrate`'s ``initial``, the ``plot`` command's
+``--solution``) calls :func:`solutions_by_chip` or :func:`solution_for`.
 
 :func:`solutions_by_chip` turns any of these into ``{chip: Solution}``;
 :func:`solution_for` picks the one for a filter and chip and refuses, naming both, a
@@ -46,7 +50,7 @@ def _collect(obj: Any, found: list[Solution], where: str) -> None:
     if isinstance(obj, Solution):
         found.append(obj)
     elif isinstance(obj, (str, os.PathLike)):
-        _collect(_load(obj), found, os.fspath(obj))
+        _collect(_load(obj), found, f"the file {os.fspath(obj)} holds a")
     elif isinstance(obj, Mapping):
         for key, value in obj.items():
             before = len(found)
@@ -67,8 +71,8 @@ def _collect(obj: Any, found: list[Solution], where: str) -> None:
     else:
         raise TypeError(
             f"solution must be a Solution, a mapping {{1: Solution, 2: Solution}}, the result"
-            f" of self_calibrate/import_gc_images or an ASDF file saved by wfc3gwcs.save;"
-            f" {where or 'got'} {type(obj).__name__}")
+            f" of self_calibrate/import_gc_images or an ASDF file of a Solution saved by"
+            f" wfc3gwcs.save (portable or not); {where or 'got'} {type(obj).__name__}")
 
 
 def solutions_by_chip(solution: SolutionLike) -> dict[int, Solution] | None:

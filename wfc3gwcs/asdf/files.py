@@ -93,7 +93,8 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
         asdf-astropy and gwcs without wfc3gwcs can evaluate the file: the look-up table as
         ``Tabular2D`` zones, step inverses of standard models (accurate beyond 1 px of a
         lithographic line; the measured error is recorded under ``wfc3gwcs_portable``). A
-        Solution is written as its model chain. :func:`load` restores the exact models.
+        Solution is written as its model chain, its numbers and provenance as plain
+        metadata. :func:`load` restores the exact models (and an equal Solution).
         Default False: the package's own tags and exact inverses.
 
     Returns
@@ -278,7 +279,8 @@ def load(path: str | os.PathLike[str]) -> Any:
         The object, with its arrays loaded into memory (the file is closed). A key may
         also hold a mapping or list of such objects (``wfc3gwcs attach`` writes
         ``wcs: {"SCI,1": ..., "SCI,2": ...}``); it is returned as such. A WCS gets its
-        ``wfc3gwcs_meta`` back from the file's ``wfc3gwcs_meta`` key, if any.
+        ``wfc3gwcs_meta`` back from the file's ``wfc3gwcs_meta`` key, if any. A Solution
+        saved with ``portable=True`` comes back as an equal Solution.
     """
     path = Path(path)
     if not path.is_file():
@@ -332,9 +334,17 @@ def load(path: str | os.PathLike[str]) -> Any:
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
     check_inverse_tables(tree[keys[0]], path)
-    from .portable import restore_exact  # a portable file's exact models (no-op otherwise)
+    from .portable import PORTABLE_KEY, portable_solution, restore_exact
 
-    return _put_metadata(_restore(restore_exact(tree[keys[0]])), tree.get(META_KEY), path)
+    obj = restore_exact(tree[keys[0]])  # a portable file's exact models (no-op otherwise)
+    if keys[0] == "model" and PORTABLE_KEY in tree:  # a Solution written portably
+        try:
+            solution = portable_solution(obj, tree[PORTABLE_KEY])
+        except (ValueError, TypeError, KeyError) as exc:
+            raise FileFormatError(f"{path}: {PORTABLE_KEY}: {exc}") from exc
+        if solution is not None:
+            return solution
+    return _put_metadata(_restore(obj), tree.get(META_KEY), path)
 
 
 def _conversion_error(path: Path, caught: list[warnings.WarningMessage],

@@ -70,6 +70,7 @@ __all__ = [
     "START_DEGREE",
     "make_portable",
     "portable_metadata",
+    "portable_solution",
     "portable_table",
     "portable_tree",
     "restore_exact",
@@ -676,6 +677,40 @@ def restore_exact(obj: Any) -> Any:
     inverses (wherever they appear, e.g. in a WCS's stored inverse) become those exact
     inverses. Anything not recognised is returned unchanged."""
     return _Restorer().restore(obj)
+
+
+def portable_solution(model: Any, meta: Any) -> Any:
+    """Return the :class:`~wfc3gwcs.solution.Solution` a portable file holds, or None.
+
+    Parameters
+    ----------
+    model : astropy model
+        The file's ``model`` after :func:`restore_exact` (the exact chain).
+    meta : dict or None
+        The file's :data:`PORTABLE_KEY` metadata; a Solution was written with its numbers
+        and provenance under ``"solution"`` (:func:`solution_metadata`).
+
+    Returns
+    -------
+    Solution or None
+        The solution of those numbers and the chain's look-up tables (None: the file
+        holds no Solution).
+
+    Raises
+    ------
+    ValueError
+        If the metadata are not a solution document, or the chain is not the one its
+        numbers define (see :func:`wfc3gwcs.asdf.solution.solution_from_document`).
+    """
+    from .solution import solution_from_document
+
+    if not isinstance(meta, dict) or meta.get("solution") is None:
+        return None
+    doc = meta["solution"]
+    if not isinstance(doc, dict):
+        raise ValueError(f"{PORTABLE_KEY}: solution must be a mapping (a solution document"
+                         f" without its model), got {type(doc).__name__}")
+    return solution_from_document({**doc, "model": model})
 
 
 class _Restorer:

@@ -20,7 +20,8 @@ from ._checks import check_finite_array, refuse_legacy, require_keys
 from .fused import plain
 from .uris import TAG_URI_PREFIX
 
-__all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points"]
+__all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points",
+           "solution_from_document"]
 
 #: ADS bibcode of Bellini, Anderson & Bedin (2011), PASP 123, 622.
 BIBCODE: str = "2011PASP..123..622B"
@@ -91,43 +92,68 @@ class SolutionConverter(Converter):
         }
 
     def from_yaml_tree(self, node: dict[str, Any], tag: str, ctx):
-        from astropy.modeling import Model
-
-        from ..distortion import solution_model
-        from ..solution import LinearTerms, Solution
-
         if tag.endswith("-1.0.0"):
             refuse_legacy(tag, "solution")
-        require_keys(node, ("filter", "chip", "polynomial", "linear", "model", "provenance"),
-                     "solution")
-        model = node["model"]
-        if not isinstance(model, Model):
-            raise ValueError(f"solution: model must be a transform, got {type(model).__name__}")
-        table = find_table(model)
-        a = check_finite_array(node["polynomial"]["a"], "solution: polynomial.a", (9,))
-        b = check_finite_array(node["polynomial"]["b"], "solution: polynomial.b", (9,))
-        linear = node["linear"]
-        check_finite_array([linear[k] for k in sorted(linear)], "solution: linear")
-        provenance = node["provenance"]
-        solution = Solution(
-            filter=node["filter"], chip=int(node["chip"]), a=tuple(a), b=tuple(b),
-            linear=LinearTerms(**{k: float(v) for k, v in linear.items()}),
-            table_x=table.table_x, table_y=table.table_y,
-            table_origin=provenance["table_origin"],
-            provenance=dict(provenance.get("details", {})),
-        )
-        # The chain must be the one these numbers define: compare on sample points.
-        x, y = sample_points()
-        # (the composable chain: what the file stores, evaluated the same way)
-        expected = plain(solution_model(solution, bounds_error=table.bounds_error))(x, y)
-        actual = model(x, y)
-        for name, e, g in zip(("X", "Y"), expected, actual, strict=True):
-            if not np.array_equal(e, g):
-                i = int(np.argmax(e != g))
-                raise ValueError(
-                    f"solution {solution.filter} chip {solution.chip}: the model chain"
-                    f" disagrees with the solution's numbers: at (x, y) = ({x[i]}, {y[i]})"
-                    f" (astropy pixels) the model gives {name} = {g[i]!r}, the numbers"
-                    f" {e[i]!r}"
-                )
-        return solution
+        return solution_from_document(node)
+
+
+def solution_from_document(node: dict[str, Any]):
+    """Return the :class:`~wfc3gwcs.solution.Solution` of a solution document.
+
+    Parameters
+    ----------
+    node : dict
+        The document's keys (``filter``, ``chip``, ``polynomial``, ``linear``, ``model``,
+        ``provenance``), as :meth:`SolutionConverter.to_yaml_tree` writes them; ``model``
+        is the loaded model chain (also the plain metadata of a portable file, see
+        :func:`wfc3gwcs.asdf.portable.portable_solution`, with its restored chain).
+
+    Returns
+    -------
+    Solution
+        The solution of the numbers, its tables taken from the chain's look-up table.
+
+    Raises
+    ------
+    ValueError
+        A missing key, a non-finite or misshapen number, or a model chain that is not the
+        one the numbers define (naming the first point where they disagree).
+    """
+    from astropy.modeling import Model
+
+    from ..distortion import solution_model
+    from ..solution import LinearTerms, Solution
+
+    require_keys(node, ("filter", "chip", "polynomial", "linear", "model", "provenance"),
+                 "solution")
+    model = node["model"]
+    if not isinstance(model, Model):
+        raise ValueError(f"solution: model must be a transform, got {type(model).__name__}")
+    table = find_table(model)
+    a = check_finite_array(node["polynomial"]["a"], "solution: polynomial.a", (9,))
+    b = check_finite_array(node["polynomial"]["b"], "solution: polynomial.b", (9,))
+    linear = node["linear"]
+    check_finite_array([linear[k] for k in sorted(linear)], "solution: linear")
+    provenance = node["provenance"]
+    solution = Solution(
+        filter=node["filter"], chip=int(node["chip"]), a=tuple(a), b=tuple(b),
+        linear=LinearTerms(**{k: float(v) for k, v in linear.items()}),
+        table_x=table.table_x, table_y=table.table_y,
+        table_origin=provenance["table_origin"],
+        provenance=dict(provenance.get("details", {})),
+    )
+    # The chain must be the one these numbers define: compare on sample points.
+    x, y = sample_points()
+    # (the composable chain: what the file stores, evaluated the same way)
+    expected = plain(solution_model(solution, bounds_error=table.bounds_error))(x, y)
+    actual = model(x, y)
+    for name, e, g in zip(("X", "Y"), expected, actual, strict=True):
+        if not np.array_equal(e, g):
+            i = int(np.argmax(e != g))
+            raise ValueError(
+                f"solution {solution.filter} chip {solution.chip}: the model chain"
+                f" disagrees with the solution's numbers: at (x, y) = ({x[i]}, {y[i]})"
+                f" (astropy pixels) the model gives {name} = {g[i]!r}, the numbers"
+                f" {e[i]!r}"
+            )
+    return solution

@@ -55,20 +55,24 @@ def add_parser(subparsers) -> None:
 
 
 def load_solutions(paths: list[Path], filter: str) -> dict:
-    """Return ``{chip: Solution}`` read from ASDF ``paths`` (one per chip at most)."""
-    from ..asdf.files import load
-    from ..solution import Solution, normalize_filter
+    """Return ``{chip: Solution}`` read from ASDF ``paths`` (one per chip at most), each a
+    file :func:`wfc3gwcs.save` wrote (portable or not) holding one solution or both chips'."""
+    from ..solution import normalize_filter
+    from ..solutions import solutions_by_chip
 
-    out = {}
+    out: dict = {}
     for path in paths:
-        obj = load(path)
-        if not isinstance(obj, Solution):
-            raise ValueError(f"{path} holds a {type(obj).__name__}, not a Solution")
-        if obj.filter != normalize_filter(filter):
-            raise ValueError(f"{path} is a {obj.filter} solution; pass --filter {obj.filter}")
-        if obj.chip in out:
-            raise ValueError(f"two solutions given for chip {obj.chip}")
-        out[obj.chip] = obj
+        try:
+            chips = solutions_by_chip(path) or {}
+        except TypeError as exc:
+            raise ValueError(f"{path}: {exc}") from exc
+        for chip, obj in chips.items():
+            if obj.filter != normalize_filter(filter):
+                raise ValueError(f"{path} is a {obj.filter} solution; pass --filter"
+                                 f" {obj.filter}")
+            if chip in out:
+                raise ValueError(f"two solutions given for chip {chip}")
+            out[chip] = obj
     return out
 
 

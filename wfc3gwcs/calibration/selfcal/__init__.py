@@ -33,13 +33,14 @@ from __future__ import annotations
 import logging
 import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from astropy.table import Table
 
-from ...solution import LinearTerms, Solution
+from ...solution import LinearTerms
+from ...solutions import SolutionLike, solutions_by_chip
 from ..executor import make_mapper
 from .chip_stage import ChipStage
 from .clipping import clip_residuals, magnitude_bins
@@ -71,7 +72,7 @@ log = logging.getLogger(__name__)
 
 def self_calibrate(
     catalogs: Sequence[Table] | Table,
-    initial: Solution | Sequence[Solution] | Mapping[int, Solution] | None = None,
+    initial: SolutionLike = None,
     *,
     origin: str | int = "0",
     fit_tables: bool = True,
@@ -104,7 +105,9 @@ def self_calibrate(
         optionally ``mag`` (instrumental magnitude, used for weights). ``meta`` may hold
         ``exposure`` (name), ``filter`` and ``vafactor`` (for ``reference``).
     initial : Solution, sequence or dict {chip: Solution}, optional
-        Starting solution(s); default the bundled solution of the catalogs' filter. Its
+        Starting solution(s), anything ``solution=`` takes (:mod:`wfc3gwcs.solutions`: also
+        a calibration result or an ASDF file :func:`~wfc3gwcs.save` wrote, portable or
+        not); default the bundled solution of the catalogs' filter. Its
         ``scale, DX, DY`` are kept unless ``reference`` is given.
     origin : {"0", "1", "paper"}
         Pixel convention of the catalog positions: ``"0"`` astropy (default), ``"1"`` FITS,
@@ -160,6 +163,7 @@ def self_calibrate(
     CalibrationResult
     """
     t_start = time.perf_counter()
+    initial = solutions_by_chip(initial)  # any solution= value (wfc3gwcs.solutions)
     data, filt = prepare(catalogs, origin, filter_hint(initial))
     chips = sorted(int(c) for c in np.unique(data.chip))
     solutions = initial_solutions(initial, filt, chips)
