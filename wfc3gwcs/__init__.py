@@ -20,6 +20,9 @@ _SOURCES: dict[str, tuple[str, ...]] = {
     ".calibration": ("export_gc_images", "import_gc_images", "self_calibrate"),
     ".catalog": ("correct", "correct_catalog"),
     ".distortion": ("distortion_model", "solution_model"),
+    ".errors": ("ConvergenceWarning", "DegeneracyError", "FileFormatError", "HeaderError",
+                "PointingFitError", "PointingFitWarning", "SolutionMismatchError",
+                "SparseCellWarning", "Wfc3GwcsError", "Wfc3GwcsWarning"),
     ".fast.warmup": ("background_compile", "warm_up"),
     ".models": ("LithographicGrid", "LithographicTable", "PolynomialInverse", "TableInverse",
                 "fit_table"),
@@ -40,6 +43,18 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     from .calibration import export_gc_images, import_gc_images, self_calibrate
     from .catalog import correct, correct_catalog
     from .distortion import distortion_model, solution_model
+    from .errors import (
+        ConvergenceWarning,
+        DegeneracyError,
+        FileFormatError,
+        HeaderError,
+        PointingFitError,
+        PointingFitWarning,
+        SolutionMismatchError,
+        SparseCellWarning,
+        Wfc3GwcsError,
+        Wfc3GwcsWarning,
+    )
     from .fast.warmup import background_compile, warm_up
     from .models import (
         LithographicGrid,
@@ -99,15 +114,25 @@ def __dir__() -> list[str]:
 __all__ = [
     "CHIPS",
     "FILTERS",
+    "ConvergenceWarning",
+    "DegeneracyError",
+    "FileFormatError",
     "GridWCS",
+    "HeaderError",
     "LinearTerms",
     "LithographicGrid",
     "LithographicTable",
     "Pointing",
     "PointingFit",
+    "PointingFitError",
+    "PointingFitWarning",
     "PolynomialInverse",
     "Solution",
+    "SolutionMismatchError",
+    "SparseCellWarning",
     "TableInverse",
+    "Wfc3GwcsError",
+    "Wfc3GwcsWarning",
     "__version__",
     "align",
     "align_exposures",

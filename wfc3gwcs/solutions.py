@@ -28,16 +28,13 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from .errors import SolutionMismatchError
 from .solution import Solution, normalize_chip, normalize_filter
 
 __all__ = ["SolutionLike", "SolutionMismatchError", "solution_for", "solutions_by_chip"]
 
 #: What ``solution=`` accepts (see the module docstring).
 SolutionLike = Any
-
-
-class SolutionMismatchError(ValueError):
-    """A user-supplied solution is for another filter or chip than the data it is used on."""
 
 
 def _load(path: str | os.PathLike) -> Any:

@@ -36,6 +36,7 @@ from asdf.exceptions import AsdfConversionWarning, ValidationError
 from asdf.tagged import Tagged
 
 from .._atomic import atomic_write
+from ..errors import FileFormatError
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "META_KEY", "FileFormatError", "load", "save", "wcs_metadata"]
@@ -45,10 +46,6 @@ KEYS: tuple[str, ...] = ("solution", "wcs", "model")
 
 #: Tree key of the WCSs' ``wfc3gwcs_meta`` (plain metadata next to the object).
 META_KEY: str = "wfc3gwcs_meta"
-
-
-class FileFormatError(ValueError):
-    """An ASDF file is not a valid wfc3gwcs file; the message names the problem."""
 
 
 def _key_for(obj: Any) -> str:

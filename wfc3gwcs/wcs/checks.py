@@ -23,12 +23,10 @@ import numpy as np
 from astropy.io import fits
 from astropy.io.fits.verify import VerifyWarning
 
+from ..errors import HeaderError
+
 __all__ = ["WCS_KEYWORDS", "HeaderError", "check_sci_extensions", "check_wcs_keywords",
            "extver", "keyword_number", "open_complete"]
-
-
-class HeaderError(ValueError):
-    """A FITS header the Bellini et al. (2011) solution cannot be applied to."""
 
 
 #: Accepted range of VAFACTOR, the velocity-aberration scale factor of the exposure

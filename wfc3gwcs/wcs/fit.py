@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..conventions import PLATE_SCALE_MAS
+from ..errors import PointingFitError, PointingFitWarning
 from .pointing import REFERENCE_META, Pointing
 from .transforms import tangent_to_world
 
@@ -106,14 +107,6 @@ class PointingFit:
                 f" 39.773 x VAFACTOR = {self.nominal_scale_mas:.5f}, offset"
                 f" {self.scale_offset:+.2e}); residuals rms {self.rms_px:.4f} px, max"
                 f" {self.max_px:.4f} px over {self.n_points} points")
-
-
-class PointingFitError(ValueError):
-    """A pointing fit too poor for the header to be a WFC3/UVIS _flt/_flc header."""
-
-
-class PointingFitWarning(UserWarning):
-    """A poor pointing fit accepted on request (``bad_fit="warn"``)."""
 
 
 def check_pointing_fit(fit: PointingFit, *, max_rms_px: float = MAX_FIT_RMS_PX,

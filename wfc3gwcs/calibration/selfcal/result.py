@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from astropy.table import Table
 
+from ...errors import ConvergenceWarning, DegeneracyError, SparseCellWarning
 from ...solution import Solution
 
 __all__ = [
@@ -17,18 +18,6 @@ __all__ = [
     "IterationDiagnostics",
     "SparseCellWarning",
 ]
-
-
-class ConvergenceWarning(UserWarning):
-    """The iteration stopped at ``max_iterations`` before the update became negligible."""
-
-
-class SparseCellWarning(UserWarning):
-    """Some look-up-table cells hold fewer than ``min_stars`` stars and were not updated."""
-
-
-class DegeneracyError(ValueError):
-    """The exposures cannot constrain the solution (too few, no roll or dither spread)."""
 
 
 @dataclass(frozen=True)
