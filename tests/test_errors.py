@@ -70,7 +70,7 @@ def test_old_homes_and_builtin_bases_still_work(old, name, builtin):
 def test_a_real_error_is_caught_by_the_base(tmp_path):
     bad = tmp_path / "bad.asdf"
     bad.write_bytes(b"#ASDF 1.0.0\nnot yaml: [\n")
-    with pytest.raises(wfc3gwcs.Wfc3GwcsError, match="bad.asdf"):
+    with pytest.raises(wfc3gwcs.Wfc3GwcsError, match=r"bad\.asdf"):
         wfc3gwcs.load(bad)
     with pytest.raises(wfc3gwcs.Wfc3GwcsError, match="F814W"):
         wfc3gwcs.correct([1.0], [1.0], filter="F814W", chip=1,
