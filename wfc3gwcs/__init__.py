@@ -78,15 +78,6 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     from .wcs.update import fits_wcs_extensions, update_fits
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("wfc3gwcs")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "0.0.0"
-
-
 def _is_submodule(name: str) -> bool:
     import importlib.util
 
@@ -98,7 +89,7 @@ def __getattr__(name: str) -> Any:
     if name in _MODULE_OF:
         value = getattr(importlib.import_module(_MODULE_OF[name], __name__), name)
     elif name == "__version__":
-        value = _version()
+        from ._version import __version__ as value
     elif not name.startswith("__") and _is_submodule(name):
         return importlib.import_module(f".{name}", __name__)
     else:

@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from ._masks import split_mask
 from .conventions import to_paper_offset
 from .distortion import distortion_model
 from .fast.fused import is_dask, lazy_pair
-from .models.lithographic import split_mask
 from .solution import normalize_chip, normalize_filter
 from .solutions import solution_for
 

@@ -37,6 +37,7 @@ from asdf.tagged import Tagged
 
 from .._atomic import atomic_write
 from ..errors import FileFormatError
+from ._tree import key_for, plain_meta
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "META_KEY", "FileFormatError", "load", "save", "wcs_metadata"]
@@ -46,28 +47,6 @@ KEYS: tuple[str, ...] = ("solution", "wcs", "model")
 
 #: Tree key of the WCSs' ``wfc3gwcs_meta`` (plain metadata next to the object).
 META_KEY: str = "wfc3gwcs_meta"
-
-
-def _key_for(obj: Any) -> str:
-    from astropy.modeling import Model
-    from gwcs import WCS
-
-    from ..solution import Solution
-
-    if isinstance(obj, dict) and obj:  # e.g. ``ExposureWCS.wcs``: {"SCI,1": WCS, ...}
-        for key, kind in (("wcs", WCS), ("model", Model)):
-            if all(isinstance(value, kind) for value in obj.values()):
-                return key
-    if isinstance(obj, Solution):
-        return "solution"
-    if isinstance(obj, WCS):
-        return "wcs"
-    if isinstance(obj, Model):
-        return "model"
-    raise TypeError(
-        f"cannot save a {type(obj).__name__}: expected a wfc3gwcs Solution, a gwcs.WCS or an"
-        " astropy.modeling Model (or a mapping of WCSs or of models)"
-    )
 
 
 def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
@@ -112,7 +91,7 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
 
         tree = portable_tree(obj)
     else:
-        tree = {_key_for(obj): obj}
+        tree = {key_for(obj): obj}
     meta = wcs_metadata(obj)
     if meta is not None:
         tree[META_KEY] = meta
@@ -126,13 +105,11 @@ def wcs_metadata(obj: Any) -> dict[str, Any] | None:
     YAML values, what :func:`save` writes under :data:`META_KEY`; None if there is none."""
     from gwcs import WCS
 
-    from .portable import _plain_meta
-
     if isinstance(obj, WCS):
         meta = getattr(obj, META_KEY, None)
-        return None if meta is None else _plain_meta(meta)
+        return None if meta is None else plain_meta(meta)
     if isinstance(obj, dict):
-        found = {str(k): _plain_meta(getattr(v, META_KEY)) for k, v in obj.items()
+        found = {str(k): plain_meta(getattr(v, META_KEY)) for k, v in obj.items()
                  if isinstance(v, WCS) and getattr(v, META_KEY, None) is not None}
         return found or None
     return None

@@ -61,6 +61,7 @@ from ..fast.pieces import EDGE_SLACK
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import X_LINES, LithographicGrid, LithographicTable
 from ..models.polynomial import fit_inverse_start
+from ._tree import key_for, plain_meta
 
 __all__ = [
     "FORMAT",
@@ -603,19 +604,6 @@ def _convert(obj, converter):
                     " gwcs.WCS, an astropy model or a mapping of them")
 
 
-def _plain_meta(value: Any) -> Any:
-    """``value`` as plain YAML types (dicts, lists, str, float, int, bool, None)."""
-    if isinstance(value, dict):
-        return {str(k): _plain_meta(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain_meta(v) for v in value]
-    if isinstance(value, (np.generic, np.ndarray)):
-        return _plain_meta(value.tolist())
-    if value is None or isinstance(value, (str, bool, int, float)):
-        return value
-    return str(value)
-
-
 def solution_metadata(solution) -> dict[str, Any]:
     """A :class:`~wfc3gwcs.solution.Solution`'s numbers and provenance as plain YAML: the
     solution document (``solution-1.1.0``) without its model chain and tag."""
@@ -623,14 +611,14 @@ def solution_metadata(solution) -> dict[str, Any]:
 
     doc = SolutionConverter().to_yaml_tree(solution, None, None)
     doc.pop("model")
-    return _plain_meta(doc)
+    return plain_meta(doc)
 
 
 def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
     """The plain metadata of a portable file holding ``obj`` (see :func:`make_portable`)."""
     from gwcs import WCS
 
-    from .. import __version__
+    from .._version import __version__
     from ..solution import Solution
     from .solution import BIBCODE
 
@@ -653,16 +641,14 @@ def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
                 if isinstance(w, WCS)}
     if any(v is not None for v in pointing.values()):
         meta["wcs"] = {k: v for k, v in pointing.items() if v is not None}
-    return _plain_meta(meta)
+    return plain_meta(meta)
 
 
 def portable_tree(obj: Any) -> dict[str, Any]:
     """Return the ASDF tree :func:`wfc3gwcs.save` writes for ``obj`` with ``portable=True``:
     ``{"model" or "wcs": converted, PORTABLE_KEY: metadata}`` (a Solution is written as
     its model chain, its numbers and provenance in the metadata)."""
-    from .files import _key_for
-
-    key = _key_for(obj)  # refuses what save refuses, with the same message
+    key = key_for(obj)  # refuses what save refuses, with the same message
     key = "model" if key == "solution" else key
     converted, chains = make_portable(obj)
     return {key: converted, PORTABLE_KEY: portable_metadata(obj, chains)}

@@ -68,7 +68,7 @@ class SolutionConverter(Converter):
         return next(t for t in tags if not t.endswith("-1.0.0"))
 
     def to_yaml_tree(self, obj, tag: str, ctx) -> dict[str, Any]:
-        from .. import __version__
+        from .._version import __version__
         from ..distortion import solution_model
 
         return {

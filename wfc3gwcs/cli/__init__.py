@@ -19,7 +19,7 @@ COMMANDS: tuple[str, ...] = ("demo", "correct", "export", "attach", "update", "r
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the top-level parser with every sub-command registered."""
-    from .. import __version__
+    from .._version import __version__
 
     parser = argparse.ArgumentParser(
         prog="wfc3gwcs",

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import asdf
 
-from .. import __version__
 from .._atomic import atomic_write
+from .._version import __version__
 from ..asdf.files import META_KEY, wcs_metadata
 from ..wcs.fits import FIT_STEP, wcs_from_exposure
 from ._many import (

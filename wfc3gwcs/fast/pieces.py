@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from astropy.modeling.models import Polynomial2D
 
+from .._masks import split_points
 from ..conventions import POLY_CENTRE, POLY_NORM
-from ..models.lithographic import split_points
 from . import kernels
 from .kernels import NO_BOX, NO_S, NO_T
 

@@ -15,7 +15,8 @@ import numpy as np
 from astropy.modeling import CompoundModel, Model
 from astropy.modeling.models import Identity
 
-from .lithographic import LithographicTable, remask, unmask
+from .._masks import remask, unmask
+from .lithographic import LithographicTable
 from .polynomial import PolynomialParts, polynomial_parts
 
 __all__ = ["PolynomialInverse", "TableInverse"]

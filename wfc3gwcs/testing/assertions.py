@@ -17,7 +17,7 @@ import pytest
 from astropy.modeling import CompoundModel, Model
 from gwcs import WCS
 
-import wfc3gwcs
+from wfc3gwcs.asdf.files import load, save
 from wfc3gwcs.distortion import solution_model
 from wfc3gwcs.models import LithographicTable, PolynomialInverse, TableInverse
 from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
@@ -173,12 +173,12 @@ def assert_same_model(expected: Model, actual: Model, where: str = "model") -> N
 def assert_roundtrip(obj: Any, directory: Path) -> Any:
     """Save ``obj`` to a file in the empty ``directory``, load it back, check it is the same
     object (and that no other file was left behind); return the loaded object."""
-    path = wfc3gwcs.save(obj, Path(directory) / "roundtrip.asdf")
+    path = save(obj, Path(directory) / "roundtrip.asdf")
     assert path.is_file() and path.stat().st_size > 0
     assert sorted(p.name for p in Path(directory).iterdir()) == ["roundtrip.asdf"]  # no temp files
     with path.open("rb") as f:
         assert f.read(11) == b"#ASDF 1.0.0"
-    loaded = wfc3gwcs.load(path)
+    loaded = load(path)
     assert type(loaded) is type(obj)
     if isinstance(obj, Solution):
         assert loaded == obj

@@ -20,10 +20,9 @@ from astropy.modeling.models import Pix2Sky_TAN, RotateNative2Celestial, Scale, 
 from gwcs import WCS
 from gwcs import coordinate_frames as cf
 
-import wfc3gwcs
 import wfc3gwcs.examples
 from wfc3gwcs.conventions import PLATE_SCALE_MAS
-from wfc3gwcs.distortion import correction_model
+from wfc3gwcs.distortion import correction_model, distortion_model
 from wfc3gwcs.examples import example_model, example_solution_with_tables, example_table
 from wfc3gwcs.models import (
     LithographicGrid,
@@ -32,6 +31,7 @@ from wfc3gwcs.models import (
     TableInverse,
 )
 from wfc3gwcs.models.polynomial import normalised_polynomial
+from wfc3gwcs.solution import CHIPS, FILTERS, bundled_solution
 
 __all__ = [
     "Case",
@@ -70,7 +70,7 @@ def bare_inverse() -> TableInverse:
 
 def bare_polynomial_inverse() -> PolynomialInverse:
     """A PolynomialInverse on its own, with non-default settings."""
-    sol = wfc3gwcs.bundled_solution("F275W", 1)
+    sol = bundled_solution("F275W", 1)
     return PolynomialInverse(normalised_polynomial(sol.a, sol.b), tolerance=1e-11,
                              max_iterations=12, name="bare_poly_inverse")
 
@@ -103,18 +103,18 @@ def model_cases() -> list[Case]:
         ("chain-tables-chip1", lambda: example_model("F606W", 1, tables=True)),
         ("chain-tables-chip2", lambda: example_model("F606W", 2, tables=True)),
     ]
-    for f in wfc3gwcs.FILTERS:
-        for c in wfc3gwcs.CHIPS:
-            cases.append((f"model-{f}-chip{c}", partial(wfc3gwcs.distortion_model, f, c)))
+    for f in FILTERS:
+        for c in CHIPS:
+            cases.append((f"model-{f}-chip{c}", partial(distortion_model, f, c)))
     return cases
 
 
 def solution_cases() -> list[Case]:
     """(id, factory) of every solution of the round-trip test."""
     cases: list[Case] = []
-    for f in wfc3gwcs.FILTERS:
-        for c in wfc3gwcs.CHIPS:
-            cases.append((f"solution-{f}-chip{c}", partial(wfc3gwcs.bundled_solution, f, c)))
+    for f in FILTERS:
+        for c in CHIPS:
+            cases.append((f"solution-{f}-chip{c}", partial(bundled_solution, f, c)))
     cases.append(("solution-fitted-chip1", lambda: example_solution_with_tables("F606W", 1)))
     cases.append(("solution-imported-chip2", lambda: example_solution_with_tables(
         "F850LP", 2, seed=5).replace(table_origin="imported",
@@ -128,7 +128,7 @@ def wcs_cases() -> list[Case]:
              ("wcs-F336W-chip2", lambda: small_wcs("F336W", 2, tables=False))]
     # The package's own WCS builder (wfc3gwcs.build_wcs, via examples.example_wcs).
     example_wcs = getattr(wfc3gwcs.examples, "example_wcs", None)
-    if hasattr(wfc3gwcs, "build_wcs") and example_wcs is not None:
+    if example_wcs is not None:
         cases += [("build_wcs-F606W-chip1", lambda: example_wcs("F606W", 1)),
                   ("build_wcs-F814W-chip2", lambda: example_wcs("F814W", 2))]
     example_grid = getattr(wfc3gwcs.examples, "example_grid", None)

@@ -152,7 +152,7 @@ def _cache_file(key: tuple) -> Path | None:
     directory = _cache_dir()
     if directory is None:
         return None
-    from .. import __version__
+    from .._version import __version__
 
     digest = hashlib.sha256(repr((__version__, key)).encode()).hexdigest()[:32]
     return directory / f"fits-approximation-{digest}.fits"

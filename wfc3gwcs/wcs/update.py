@@ -104,7 +104,7 @@ class FitsWriteback:
         Old ``WCSDVARR``/``D2IMARR`` extensions (the replaced WCS's tables, archived in
         its headerlet) are dropped; ``hdulist`` itself is not modified.
         """
-        from .. import __version__
+        from .._version import __version__
 
         out, kept = fits.HDUList(), []
         for hdu in hdulist:
