@@ -20,6 +20,9 @@ _SOURCES: dict[str, tuple[str, ...]] = {
     ".calibration": ("export_gc_images", "import_gc_images", "self_calibrate"),
     ".catalog": ("correct", "correct_catalog"),
     ".distortion": ("distortion_model", "solution_model"),
+    ".errors": ("ConvergenceWarning", "DegeneracyError", "FileFormatError", "HeaderError",
+                "PointingFitError", "PointingFitWarning", "SolutionMismatchError",
+                "SparseCellWarning", "Wfc3GwcsError", "Wfc3GwcsWarning"),
     ".fast.warmup": ("background_compile", "warm_up"),
     ".models": ("LithographicGrid", "LithographicTable", "PolynomialInverse", "TableInverse",
                 "fit_table"),
@@ -40,6 +43,18 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     from .calibration import export_gc_images, import_gc_images, self_calibrate
     from .catalog import correct, correct_catalog
     from .distortion import distortion_model, solution_model
+    from .errors import (
+        ConvergenceWarning,
+        DegeneracyError,
+        FileFormatError,
+        HeaderError,
+        PointingFitError,
+        PointingFitWarning,
+        SolutionMismatchError,
+        SparseCellWarning,
+        Wfc3GwcsError,
+        Wfc3GwcsWarning,
+    )
     from .fast.warmup import background_compile, warm_up
     from .models import (
         LithographicGrid,
@@ -63,15 +78,6 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     from .wcs.update import fits_wcs_extensions, update_fits
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("wfc3gwcs")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "0.0.0"
-
-
 def _is_submodule(name: str) -> bool:
     import importlib.util
 
@@ -83,7 +89,7 @@ def __getattr__(name: str) -> Any:
     if name in _MODULE_OF:
         value = getattr(importlib.import_module(_MODULE_OF[name], __name__), name)
     elif name == "__version__":
-        value = _version()
+        from ._version import __version__ as value
     elif not name.startswith("__") and _is_submodule(name):
         return importlib.import_module(f".{name}", __name__)
     else:
@@ -99,15 +105,25 @@ def __dir__() -> list[str]:
 __all__ = [
     "CHIPS",
     "FILTERS",
+    "ConvergenceWarning",
+    "DegeneracyError",
+    "FileFormatError",
     "GridWCS",
+    "HeaderError",
     "LinearTerms",
     "LithographicGrid",
     "LithographicTable",
     "Pointing",
     "PointingFit",
+    "PointingFitError",
+    "PointingFitWarning",
     "PolynomialInverse",
     "Solution",
+    "SolutionMismatchError",
+    "SparseCellWarning",
     "TableInverse",
+    "Wfc3GwcsError",
+    "Wfc3GwcsWarning",
     "__version__",
     "align",
     "align_exposures",

@@ -36,6 +36,8 @@ from asdf.exceptions import AsdfConversionWarning, ValidationError
 from asdf.tagged import Tagged
 
 from .._atomic import atomic_write
+from ..errors import FileFormatError
+from ._tree import key_for, plain_meta
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "META_KEY", "FileFormatError", "load", "save", "wcs_metadata"]
@@ -45,32 +47,6 @@ KEYS: tuple[str, ...] = ("solution", "wcs", "model")
 
 #: Tree key of the WCSs' ``wfc3gwcs_meta`` (plain metadata next to the object).
 META_KEY: str = "wfc3gwcs_meta"
-
-
-class FileFormatError(ValueError):
-    """An ASDF file is not a valid wfc3gwcs file; the message names the problem."""
-
-
-def _key_for(obj: Any) -> str:
-    from astropy.modeling import Model
-    from gwcs import WCS
-
-    from ..solution import Solution
-
-    if isinstance(obj, dict) and obj:  # e.g. ``ExposureWCS.wcs``: {"SCI,1": WCS, ...}
-        for key, kind in (("wcs", WCS), ("model", Model)):
-            if all(isinstance(value, kind) for value in obj.values()):
-                return key
-    if isinstance(obj, Solution):
-        return "solution"
-    if isinstance(obj, WCS):
-        return "wcs"
-    if isinstance(obj, Model):
-        return "model"
-    raise TypeError(
-        f"cannot save a {type(obj).__name__}: expected a wfc3gwcs Solution, a gwcs.WCS or an"
-        " astropy.modeling Model (or a mapping of WCSs or of models)"
-    )
 
 
 def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
@@ -93,7 +69,8 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
         asdf-astropy and gwcs without wfc3gwcs can evaluate the file: the look-up table as
         ``Tabular2D`` zones, step inverses of standard models (accurate beyond 1 px of a
         lithographic line; the measured error is recorded under ``wfc3gwcs_portable``). A
-        Solution is written as its model chain. :func:`load` restores the exact models.
+        Solution is written as its model chain, its numbers and provenance as plain
+        metadata. :func:`load` restores the exact models (and an equal Solution).
         Default False: the package's own tags and exact inverses.
 
     Returns
@@ -114,7 +91,7 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
 
         tree = portable_tree(obj)
     else:
-        tree = {_key_for(obj): obj}
+        tree = {key_for(obj): obj}
     meta = wcs_metadata(obj)
     if meta is not None:
         tree[META_KEY] = meta
@@ -128,13 +105,11 @@ def wcs_metadata(obj: Any) -> dict[str, Any] | None:
     YAML values, what :func:`save` writes under :data:`META_KEY`; None if there is none."""
     from gwcs import WCS
 
-    from .portable import _plain_meta
-
     if isinstance(obj, WCS):
         meta = getattr(obj, META_KEY, None)
-        return None if meta is None else _plain_meta(meta)
+        return None if meta is None else plain_meta(meta)
     if isinstance(obj, dict):
-        found = {str(k): _plain_meta(getattr(v, META_KEY)) for k, v in obj.items()
+        found = {str(k): plain_meta(getattr(v, META_KEY)) for k, v in obj.items()
                  if isinstance(v, WCS) and getattr(v, META_KEY, None) is not None}
         return found or None
     return None
@@ -278,7 +253,8 @@ def load(path: str | os.PathLike[str]) -> Any:
         The object, with its arrays loaded into memory (the file is closed). A key may
         also hold a mapping or list of such objects (``wfc3gwcs attach`` writes
         ``wcs: {"SCI,1": ..., "SCI,2": ...}``); it is returned as such. A WCS gets its
-        ``wfc3gwcs_meta`` back from the file's ``wfc3gwcs_meta`` key, if any.
+        ``wfc3gwcs_meta`` back from the file's ``wfc3gwcs_meta`` key, if any. A Solution
+        saved with ``portable=True`` comes back as an equal Solution.
     """
     path = Path(path)
     if not path.is_file():
@@ -332,9 +308,17 @@ def load(path: str | os.PathLike[str]) -> Any:
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
     check_inverse_tables(tree[keys[0]], path)
-    from .portable import restore_exact  # a portable file's exact models (no-op otherwise)
+    from .portable import PORTABLE_KEY, portable_solution, restore_exact
 
-    return _put_metadata(_restore(restore_exact(tree[keys[0]])), tree.get(META_KEY), path)
+    obj = restore_exact(tree[keys[0]])  # a portable file's exact models (no-op otherwise)
+    if keys[0] == "model" and PORTABLE_KEY in tree:  # a Solution written portably
+        try:
+            solution = portable_solution(obj, tree[PORTABLE_KEY])
+        except (ValueError, TypeError, KeyError) as exc:
+            raise FileFormatError(f"{path}: {PORTABLE_KEY}: {exc}") from exc
+        if solution is not None:
+            return solution
+    return _put_metadata(_restore(obj), tree.get(META_KEY), path)
 
 
 def _conversion_error(path: Path, caught: list[warnings.WarningMessage],

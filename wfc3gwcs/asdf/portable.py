@@ -61,6 +61,7 @@ from ..fast.pieces import EDGE_SLACK
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import X_LINES, LithographicGrid, LithographicTable
 from ..models.polynomial import fit_inverse_start
+from ._tree import key_for, plain_meta
 
 __all__ = [
     "FORMAT",
@@ -70,6 +71,7 @@ __all__ = [
     "START_DEGREE",
     "make_portable",
     "portable_metadata",
+    "portable_solution",
     "portable_table",
     "portable_tree",
     "restore_exact",
@@ -602,19 +604,6 @@ def _convert(obj, converter):
                     " gwcs.WCS, an astropy model or a mapping of them")
 
 
-def _plain_meta(value: Any) -> Any:
-    """``value`` as plain YAML types (dicts, lists, str, float, int, bool, None)."""
-    if isinstance(value, dict):
-        return {str(k): _plain_meta(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain_meta(v) for v in value]
-    if isinstance(value, (np.generic, np.ndarray)):
-        return _plain_meta(value.tolist())
-    if value is None or isinstance(value, (str, bool, int, float)):
-        return value
-    return str(value)
-
-
 def solution_metadata(solution) -> dict[str, Any]:
     """A :class:`~wfc3gwcs.solution.Solution`'s numbers and provenance as plain YAML: the
     solution document (``solution-1.1.0``) without its model chain and tag."""
@@ -622,14 +611,14 @@ def solution_metadata(solution) -> dict[str, Any]:
 
     doc = SolutionConverter().to_yaml_tree(solution, None, None)
     doc.pop("model")
-    return _plain_meta(doc)
+    return plain_meta(doc)
 
 
 def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
     """The plain metadata of a portable file holding ``obj`` (see :func:`make_portable`)."""
     from gwcs import WCS
 
-    from .. import __version__
+    from .._version import __version__
     from ..solution import Solution
     from .solution import BIBCODE
 
@@ -652,16 +641,14 @@ def portable_metadata(obj: Any, chains: list[dict[str, Any]]) -> dict[str, Any]:
                 if isinstance(w, WCS)}
     if any(v is not None for v in pointing.values()):
         meta["wcs"] = {k: v for k, v in pointing.items() if v is not None}
-    return _plain_meta(meta)
+    return plain_meta(meta)
 
 
 def portable_tree(obj: Any) -> dict[str, Any]:
     """Return the ASDF tree :func:`wfc3gwcs.save` writes for ``obj`` with ``portable=True``:
     ``{"model" or "wcs": converted, PORTABLE_KEY: metadata}`` (a Solution is written as
     its model chain, its numbers and provenance in the metadata)."""
-    from .files import _key_for
-
-    key = _key_for(obj)  # refuses what save refuses, with the same message
+    key = key_for(obj)  # refuses what save refuses, with the same message
     key = "model" if key == "solution" else key
     converted, chains = make_portable(obj)
     return {key: converted, PORTABLE_KEY: portable_metadata(obj, chains)}
@@ -676,6 +663,40 @@ def restore_exact(obj: Any) -> Any:
     inverses (wherever they appear, e.g. in a WCS's stored inverse) become those exact
     inverses. Anything not recognised is returned unchanged."""
     return _Restorer().restore(obj)
+
+
+def portable_solution(model: Any, meta: Any) -> Any:
+    """Return the :class:`~wfc3gwcs.solution.Solution` a portable file holds, or None.
+
+    Parameters
+    ----------
+    model : astropy model
+        The file's ``model`` after :func:`restore_exact` (the exact chain).
+    meta : dict or None
+        The file's :data:`PORTABLE_KEY` metadata; a Solution was written with its numbers
+        and provenance under ``"solution"`` (:func:`solution_metadata`).
+
+    Returns
+    -------
+    Solution or None
+        The solution of those numbers and the chain's look-up tables (None: the file
+        holds no Solution).
+
+    Raises
+    ------
+    ValueError
+        If the metadata are not a solution document, or the chain is not the one its
+        numbers define (see :func:`wfc3gwcs.asdf.solution.solution_from_document`).
+    """
+    from .solution import solution_from_document
+
+    if not isinstance(meta, dict) or meta.get("solution") is None:
+        return None
+    doc = meta["solution"]
+    if not isinstance(doc, dict):
+        raise ValueError(f"{PORTABLE_KEY}: solution must be a mapping (a solution document"
+                         f" without its model), got {type(doc).__name__}")
+    return solution_from_document({**doc, "model": model})
 
 
 class _Restorer:
