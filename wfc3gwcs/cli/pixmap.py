@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"grid: {nx} x {ny} pixels -> {out / 'grid.asdf'}, {out / 'grid.hdr'}")
     for path, ext, wcs, target in jobs:
         pm = pixel_map(wcs, grid)
-        atomic_write(target, lambda f, pm=pm: np.lib.format.write_array(f, pm),
+        atomic_write(target, functools.partial(np.lib.format.write_array, array=pm),
                      overwrite=args.overwrite, hint=hint)
         inside = np.isfinite(pm[..., 0]) & (pm[..., 0] >= -0.5) & (pm[..., 0] <= nx - 0.5) \
             & (pm[..., 1] >= -0.5) & (pm[..., 1] <= ny - 0.5)
