@@ -31,7 +31,7 @@ from typing import Any
 from .errors import SolutionMismatchError
 from .solution import Solution, normalize_chip, normalize_filter
 
-__all__ = ["SolutionLike", "SolutionMismatchError", "solution_for", "solutions_by_chip"]
+__all__ = ["SolutionLike", "solution_for", "solutions_by_chip"]  # (errors: wfc3gwcs.errors)
 
 #: What ``solution=`` accepts (see the module docstring).
 SolutionLike = Any
