@@ -241,3 +241,16 @@ def test_reproject_onto_an_output_grid_is_reproject_with_astropy():
     fin = np.isfinite(same)
     assert np.array_equal(fin, np.isfinite(ours))
     np.testing.assert_allclose(ours[fin], same[fin], rtol=1e-5)
+
+
+def test_copied_and_pickled_grids_keep_the_fast_path():
+    import copy
+    import pickle
+
+    grid = wfc3gwcs.output_grid(like=example_tan_target(shape=(300, 400)))
+    chip = example_wcs("F606W", 1, shape=(50, 60))
+    expected = wfc3gwcs.pixel_map(chip, grid)
+    for other in (copy.deepcopy(grid), pickle.loads(pickle.dumps(grid))):
+        assert isinstance(other, GridWCS) and other._fast_plan() is not None
+        assert np.array_equal(wfc3gwcs.pixel_map(pickle.loads(pickle.dumps(chip)), other),
+                              expected)
