@@ -31,7 +31,6 @@ from astropy.modeling.models import (
 )
 
 from ..fast import kernels
-from ..fast.fused import is_dask, lazy_pair
 from ..fast.layout import stages
 from ..fast.pieces import shaped_pair
 from ..wcs.fastwcs import FastLaneWCS, _points
@@ -115,11 +114,7 @@ class GridWCS(FastLaneWCS):
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
-            if _lazy(args, kwargs, self):
-                return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
-                                                   fill_value=fill_value), *args)
-            return super().__call__(*args, with_bounding_box=with_bounding_box,
-                                    fill_value=fill_value, **kwargs)
+            return self._generic("__call__", args, kwargs, with_bounding_box, fill_value)
         x, y, shape, mask = _points(args)
         t, s, _ = plan.vectors()
         out_a, out_d = np.empty_like(x), np.empty_like(y)
@@ -129,11 +124,7 @@ class GridWCS(FastLaneWCS):
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
-            if _lazy(args, kwargs, self):
-                return lazy_pair(lambda a, b: self.invert(
-                    a, b, with_bounding_box=with_bounding_box, fill_value=fill_value), *args)
-            return super().invert(*args, with_bounding_box=with_bounding_box,
-                                  fill_value=fill_value, **kwargs)
+            return self._generic("invert", args, kwargs, with_bounding_box, fill_value)
         a, d, shape, mask = _points(args)
         _, s, tinv = plan.vectors()
         out_x, out_y = np.empty_like(a), np.empty_like(d)
@@ -192,12 +183,6 @@ class GridWCS(FastLaneWCS):
             header.insert(0, ("NAXIS2", int(self.pixel_shape[1]), "grid rows"))
             header.insert(0, ("NAXIS1", int(self.pixel_shape[0]), "grid columns"))
         return header
-
-
-def _lazy(args, kwargs, grid: GridWCS) -> bool:
-    """Two dask inputs for a grid the kernels evaluate: chunk by chunk."""
-    return (len(args) == 2 and not kwargs and any(map(is_dask, args))
-            and grid._fast_plan() is not None)
 
 
 def _grid(ref: np.ndarray, cd: np.ndarray, crval: np.ndarray, lon_pole: float,

@@ -224,6 +224,17 @@ class FastLaneWCS(WCS):
             return None
         return self._fast_plan()
 
+    def _generic(self, method: str, args, kwargs, with_bounding_box, fill_value):
+        """What a call the kernels do not take gets: ``method`` (``"__call__"`` or
+        ``"invert"``) chunk by chunk for two dask inputs (each chunk called again, so it
+        may take the fast path), else gwcs's own evaluation."""
+        if len(args) == 2 and not kwargs and any(map(is_dask, args)):
+            again = getattr(self, method)
+            return lazy_pair(lambda a, b: again(a, b, with_bounding_box=with_bounding_box,
+                                                fill_value=fill_value), *args)
+        return getattr(super(), method)(*args, with_bounding_box=with_bounding_box,
+                                        fill_value=fill_value, **kwargs)
+
     def pixel_to_world(self, *pixel_arrays):
         """As :meth:`gwcs.WCS.pixel_to_world` (the same ``SkyCoord``); for plain numbers
         the coordinates are built straight from a ``UnitSphericalRepresentation`` of the
@@ -344,11 +355,7 @@ class FastWCS(FastLaneWCS):
     def __call__(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
-            if len(args) == 2 and not kwargs and any(map(is_dask, args)):
-                return lazy_pair(lambda a, b: self(a, b, with_bounding_box=with_bounding_box,
-                                                   fill_value=fill_value), *args)
-            return super().__call__(*args, with_bounding_box=with_bounding_box,
-                                    fill_value=fill_value, **kwargs)
+            return self._generic("__call__", args, kwargs, with_bounding_box, fill_value)
         x, y, shape, mask = _points(args)
         p, t, s = plan.forward()
         g, tx, ty, use_table = plan.dist.table_arrays()[:4]
@@ -364,11 +371,7 @@ class FastWCS(FastLaneWCS):
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
         plan = self._plan_for(args, kwargs)
         if plan is None:
-            if len(args) == 2 and not kwargs and any(map(is_dask, args)):
-                return lazy_pair(lambda a, b: self.invert(
-                    a, b, with_bounding_box=with_bounding_box, fill_value=fill_value), *args)
-            return super().invert(*args, with_bounding_box=with_bounding_box,
-                                  fill_value=fill_value, **kwargs)
+            return self._generic("invert", args, kwargs, with_bounding_box, fill_value)
         a, d, shape, mask = _points(args)
         q, p, tol, max_iter, tinv, s = plan.inverse()
         g, tx, ty, use_table, reach, curv = plan.dist.table_arrays()
