@@ -103,3 +103,24 @@ def test_errors_name_the_flag_not_the_python_keyword(tmp_path):
     proc = run("export", "--filter", "F606W", "--chip", "1", "-o", str(out), cwd=tmp_path)
     assert proc.returncode == 2
     assert "--overwrite" in proc.stderr and "overwrite=True" not in proc.stderr
+
+
+def test_exposure_options_are_declared_once_and_reach_both_builders():
+    """attach and update take the same exposure options (declared once in cli/_options)
+    and pass them as keywords wcs_from_exposure accepts (update_fits forwards them)."""
+    import inspect
+
+    from wfc3gwcs.cli import _options, build_parser
+    from wfc3gwcs.wcs.fits import wcs_from_exposure
+    from wfc3gwcs.wcs.update import update_fits
+
+    argv = ["x.fits", "--fix-scale", "--step", "32", "--filter", "f555w", "--nearest-filter"]
+    parser = build_parser()
+    parsed = [_options.exposure_kwargs(parser.parse_args([command, *argv]))
+              for command in ("attach", "update")]
+    assert parsed[0] == parsed[1] == {"fix_scale": True, "step": 32, "filter": "f555w",
+                                      "use_nearest_filter": True}
+    assert set(parsed[0]) <= set(inspect.signature(wcs_from_exposure).parameters)
+    # update_fits hands its other keywords to wcs_from_exposure
+    kinds = {p.kind for p in inspect.signature(update_fits).parameters.values()}
+    assert inspect.Parameter.VAR_KEYWORD in kinds

@@ -1,4 +1,5 @@
-"""Shared pieces of the sub-commands that take many images: outputs, --solution, reports."""
+"""Shared pieces of the sub-commands that take many images: inputs, --solution, running
+them, reports (their options are declared in :mod:`._options`)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,6 @@ from ..wcs.batch import BatchResult, expand_inputs, run_batch
 from . import cli_wording
 
 FITS_SUFFIXES: tuple[str, ...] = (".fits.gz", ".fits", ".fit", ".fz")
-
-
-def add_solution_argument(p: argparse.ArgumentParser) -> None:
-    """Register ``--solution FILE.asdf``."""
-    p.add_argument("--solution", type=Path, metavar="FILE.asdf",
-                   help="use this solution (an ASDF file written by wfc3gwcs.save, e.g. from"
-                        " self_calibrate or import_gc_images) instead of the bundled one")
 
 
 def load_solution(args: argparse.Namespace):
@@ -49,17 +43,6 @@ def images(args: argparse.Namespace) -> list[Path]:
         raise ValueError(f"-o/--output names one file but {len(paths)} images were given;"
                          " use --output-dir for many")
     return paths
-
-
-def add_batch_arguments(p: argparse.ArgumentParser) -> None:
-    """Register ``--jobs``, ``--scheduler`` and ``--skip-existing`` (for many images)."""
-    p.add_argument("-j", "--jobs", type=int, default=1, metavar="N",
-                   help="process the images in N worker processes (default 1: here)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on a dask.distributed cluster: its scheduler's address"
-                        " (e.g. tcp://10.0.0.5:8786)")
-    p.add_argument("--skip-existing", action="store_true",
-                   help="leave outputs that are already complete (resume a run)")
 
 
 def _captured(image: Path, shared: tuple):

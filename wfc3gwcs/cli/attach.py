@@ -23,10 +23,9 @@ import asdf
 from .._atomic import atomic_write
 from .._version import __version__
 from ..asdf.files import META_KEY, wcs_metadata
-from ..wcs.fits import FIT_STEP, wcs_from_exposure
+from ..wcs.fits import wcs_from_exposure
+from . import _options
 from ._many import (
-    add_batch_arguments,
-    add_solution_argument,
     exit_code,
     images,
     load_solution,
@@ -43,34 +42,16 @@ def add_parser(subparsers) -> None:
                      " (detector -> meta -> tangent -> world) and the fit report to an ASDF"
                      " file. The input is never modified."),
     )
-    p.add_argument("image", nargs="+",
-                   help="WFC3/UVIS _flt.fits or _flc.fits file(s) or glob pattern(s)")
-    p.add_argument("-o", "--output", type=Path,
-                   help="output ASDF file (one image only; default: IMAGE stem +"
-                        " '_gwcs.asdf')")
-    p.add_argument("--output-dir", type=Path,
-                   help="directory for the outputs (default: next to each input)")
-    add_solution_argument(p)
-    p.add_argument("--fix-scale", action="store_true",
-                   help="hold the scale at 39.773 mas/pixel x VAFACTOR (default: fit it)")
-    p.add_argument("--step", type=int, default=FIT_STEP,
-                   help=f"grid step of the fit over each chip, pixels (default {FIT_STEP})")
-    p.add_argument("--filter", help="use this filter's solution instead of the header's FILTER")
-    p.add_argument("--nearest-filter", action="store_true",
-                   help="if FILTER has no solution, use the nearest filter in wavelength")
+    _options.add_images(p, "WFC3/UVIS _flt.fits or _flc.fits")
+    _options.add_outputs(p, "_gwcs.asdf")
+    _options.add_exposure(p)
     p.add_argument("--accept-bad-fit", action="store_true",
                    help="write the WCS even if the pointing fit to the header is worse than"
                         " 0.5 px rms or its scale more than 1e-3 off nominal (default: refuse;"
                         " real headers fit at 0.02-0.03 px)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing output")
-    p.add_argument("--portable", action="store_true",
-                   help="standard transform tags only, so asdf + gwcs without wfc3gwcs"
-                        " evaluate the WCSs (world_to_pixel to 1e-3 px beyond 1 px of a"
-                        " lithographic line; see docs/asdf.md); wfc3gwcs loads the exact"
-                        " WCSs back")
-    add_batch_arguments(p)
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress line on stderr (default: on a terminal with 5+ images)")
+    _options.add_overwrite(p)
+    _options.add_portable(p, "the WCSs")
+    _options.add_batch(p)
     p.set_defaults(func=run)
 
 
@@ -118,9 +99,7 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
     if getattr(args, "skip_existing", False) and _complete(output):
         print(f"wfc3gwcs attach: {image.name}: {output} is complete; skipped")
         return output
-    exposure = wcs_from_exposure(image, fix_scale=args.fix_scale, step=args.step,
-                                 filter=args.filter, use_nearest_filter=args.nearest_filter,
-                                 solution=solution,
+    exposure = wcs_from_exposure(image, **_options.exposure_kwargs(args), solution=solution,
                                  bad_fit="warn" if args.accept_bad_fit else "raise")
     tree = {
         "wcs": exposure.wcs,

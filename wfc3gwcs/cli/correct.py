@@ -12,7 +12,8 @@ from ..conventions import ORIGINS, to_paper_offset
 from ..distortion import distortion_model
 from ..solution import FILTERS
 from ..solutions import solution_for
-from ._many import add_solution_argument, load_solution
+from . import _options
+from ._many import load_solution
 
 
 def add_parser(subparsers) -> None:
@@ -41,7 +42,7 @@ def add_parser(subparsers) -> None:
                         " refuses the table naming the rows; 'nan' writes NaN for X, Y there")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an existing output (never the input table)")
-    add_solution_argument(p)
+    _options.add_solution(p)
     p.set_defaults(func=run)
 
 

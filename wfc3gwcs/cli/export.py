@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..asdf.files import save
 from ..solution import CHIPS, FILTERS, bundled_solution, normalize_filter
+from . import _options
 
 
 def default_name(filter: str, chip: int) -> str:
@@ -36,12 +37,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("-o", "--output", type=Path,
                    help="output file (default: FILTER_chipN.asdf), or with --all the output"
                         " directory (default: current directory; created if missing)")
-    p.add_argument("--overwrite", action="store_true", help="replace existing files")
-    p.add_argument("--portable", action="store_true",
-                   help="standard transform tags only, readable and evaluable by asdf +"
-                        " gwcs without wfc3gwcs: the model chain, with the solution's numbers"
-                        " and provenance as plain metadata (see docs/asdf.md); wfc3gwcs"
-                        " loads it back as the exact chain")
+    _options.add_overwrite(p)
+    _options.add_portable(p, "the model chain (the solution's numbers and provenance as"
+                             " plain metadata)")
     p.set_defaults(func=run)
 
 

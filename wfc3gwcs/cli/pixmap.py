@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _options
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
@@ -36,7 +38,7 @@ def add_parser(subparsers) -> None:
                         " north up)")
     p.add_argument("--padding", type=float, default=2.0,
                    help="free grid pixels around the exposures (default 2)")
-    p.add_argument("--overwrite", action="store_true", help="replace existing files")
+    _options.add_overwrite(p)
     p.set_defaults(func=run)
 
 

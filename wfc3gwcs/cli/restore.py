@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from ..wcs.restore import restore_fits
+from . import _options
 from ._many import exit_code, images, run_many, stem
 
 
@@ -25,9 +26,8 @@ def add_parser(subparsers) -> None:
                    help="output file (one image only; default IMAGE stem + '_restored.fits')")
     p.add_argument("--hdrname", help="HDRNAME of the headerlet to restore (default: the WCS"
                                      " the last 'wfc3gwcs update' replaced)")
-    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress line on stderr (default: on a terminal with 5+ images)")
+    _options.add_overwrite(p)
+    _options.add_progress(p)
     p.set_defaults(func=run)
 
 

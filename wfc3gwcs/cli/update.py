@@ -10,11 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..wcs.fits import FIT_STEP
 from ..wcs.update import DEFAULT_WCSNAME, update_fits
+from . import _options
 from ._many import (
-    add_batch_arguments,
-    add_solution_argument,
     exit_code,
     images,
     load_solution,
@@ -31,25 +29,13 @@ def add_parser(subparsers) -> None:
                      " CPDIS/D2IM look-up tables, read by astropy.wcs and drizzlepac), the"
                      " previous WCS kept as an alternate. The input is never modified."),
     )
-    p.add_argument("image", nargs="+", help="_flt/_flc file(s) or glob pattern(s)")
-    p.add_argument("-o", "--output", type=Path,
-                   help="output file (one image only; default IMAGE stem + '_gwcs.fits')")
-    p.add_argument("--output-dir", type=Path,
-                   help="directory for the outputs (default: next to each input)")
+    _options.add_images(p, "_flt/_flc")
+    _options.add_outputs(p, "_gwcs.fits")
     p.add_argument("--wcsname", default=DEFAULT_WCSNAME,
                    help=f"WCSNAME of the new WCS (default {DEFAULT_WCSNAME})")
-    add_solution_argument(p)
-    p.add_argument("--fix-scale", action="store_true",
-                   help="hold the scale at 39.773 mas/pixel x VAFACTOR (default: fit it)")
-    p.add_argument("--step", type=int, default=FIT_STEP,
-                   help=f"grid step of the pointing fit over each chip (default {FIT_STEP})")
-    p.add_argument("--filter", help="use this filter's solution instead of the header's FILTER")
-    p.add_argument("--nearest-filter", action="store_true",
-                   help="if FILTER has no solution, use the nearest filter in wavelength")
-    p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
-    add_batch_arguments(p)
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="progress line on stderr (default: on a terminal with 5+ images)")
+    _options.add_exposure(p)
+    _options.add_overwrite(p)
+    _options.add_batch(p)
     p.set_defaults(func=run)
 
 
@@ -85,8 +71,7 @@ def update_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
     if out.exists() and not overwrite:
         raise FileExistsError(f"{out} exists; pass --overwrite to replace it")
     result = update_fits(image, out, solution=solution, wcsname=args.wcsname,
-                         overwrite=overwrite, fix_scale=args.fix_scale, step=args.step,
-                         filter=args.filter, use_nearest_filter=args.nearest_filter)
+                         overwrite=overwrite, **_options.exposure_kwargs(args))
     print(f"wfc3gwcs update: {image.name} -> {out}")
     for line in result.summary().splitlines():
         print(f"  {line}")
