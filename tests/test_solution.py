@@ -139,3 +139,27 @@ def test_solution_tables_are_read_only_and_equality():
     table = np.zeros((18, 38))
     table[0, 0] = 0.01
     assert sol.replace(table_x=table) != sol
+
+
+@pytest.mark.parametrize("source", ["released", "paper"])
+def test_bundled_solution_is_built_once_and_each_caller_owns_its_copy(source):
+    """bundled_solution reads the data once (a cache) but hands out separate objects: an
+    edit of one caller's provenance, or an attempt to write its tables, never reaches the
+    next caller, and the numbers equal a solution built from the data files afresh."""
+    from wfc3gwcs import solution as solution_module
+
+    first = bundled_solution("f814w", 2, source=source)
+    second = bundled_solution("F814W", 2, source=source)
+    assert first is not second and first == second
+    built = (solution_module._released_solution if source == "released"
+             else solution_module._paper_solution)("F814W", 2)
+    assert first == built and first.provenance == built.provenance
+    first.provenance["source"] = "edited by a caller"
+    first.provenance.setdefault("notes", []).append("x")
+    with pytest.raises(ValueError):
+        first.table_x.flags.writeable = True
+    with pytest.raises(ValueError):
+        first.table_y[0, 0] = 1.0
+    third = bundled_solution("F814W", 2, source=source)
+    assert third.provenance == built.provenance
+    assert third == built

@@ -10,6 +10,7 @@ convention (centre of pixel (1, 1) at (0.5, 0.5)).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 from dataclasses import dataclass, field
@@ -114,6 +115,13 @@ class LinearTerms:
     scale: float
     DX: float
     DY: float
+
+    @classmethod
+    def from_columns(cls, columns: Any, values: Any) -> LinearTerms:
+        """Build the terms from the data files' column names (``SCALE`` for ``scale``) and
+        their values, in the same order."""
+        return cls(**{("scale" if c == "SCALE" else c): float(v)
+                      for c, v in zip(columns, values, strict=True)})
 
 
 @dataclass(frozen=True)
@@ -227,19 +235,39 @@ def bundled_solution(filter: str, chip: int, *, source: Source = "released") -> 
         Table A (3 decimals), Table 3 (whose DY differs from the routine's for 8
         filters) and zero tables. Both are evaluated with the released formulas; the
         differences are tabulated in ``docs/conventions.md``.
+
+    Returns
+    -------
+    Solution
+        A new object at each call, equal to the others: the numbers are read from the
+        data files once per process, and each caller has its own ``provenance`` dict.
     """
     name = normalize_filter(filter)
     chip = normalize_chip(chip)
+    if source not in SOURCES:
+        raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
+    # Built once per (filter, chip, source); each caller gets its own object: the same
+    # read-only numbers (views: their WRITEABLE flag cannot be set back) and its own copy
+    # of the free-form provenance, so an edit by one caller never reaches another.
+    cached = _built_solution(name, chip, source)
+    out = copy.copy(cached)
+    object.__setattr__(out, "table_x", cached.table_x.view())
+    object.__setattr__(out, "table_y", cached.table_y.view())
+    object.__setattr__(out, "provenance", copy.deepcopy(cached.provenance))
+    return out
+
+
+@cache
+def _built_solution(name: str, chip: int, source: Source) -> Solution:
     if source == "released":
         return _released_solution(name, chip)
-    if source != "paper":
-        raise ValueError(f"source must be one of {SOURCES}, got {source!r}")
+    return _paper_solution(name, chip)
+
+
+def _paper_solution(name: str, chip: int) -> Solution:
     data = _bundled_data()
     poly = data["polynomial"]["coefficients"][name][f"chip{chip}"]
-    columns = data["linear"]["columns"]
-    values = data["linear"]["values"][name]
-    linear = LinearTerms(**{("scale" if c == "SCALE" else c): float(v)
-                            for c, v in zip(columns, values, strict=True)})
+    linear = LinearTerms.from_columns(data["linear"]["columns"], data["linear"]["values"][name])
     provenance = {
         "bibcode": data["reference"]["bibcode"],
         "source": "paper as printed",
@@ -254,8 +282,7 @@ def _released_solution(name: str, chip: int) -> Solution:
     data = _released_data()
     poly = data["poly"][name][str(chip)]
     meta = data["meta"][name]
-    linear = LinearTerms(**{("scale" if k == "SCALE" else k): float(v)
-                            for k, v in meta.items()})
+    linear = LinearTerms.from_columns(meta.keys(), meta.values())
     tables = data["tables"][name][str(chip)]
     provenance = {
         "bibcode": data["reference"]["bibcode"],

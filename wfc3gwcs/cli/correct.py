@@ -10,7 +10,7 @@ from astropy.table import Table
 
 from ..conventions import ORIGINS, to_paper_offset
 from ..distortion import distortion_model
-from ..solution import FILTERS
+from ..solution import FILTERS, normalize_filter
 from ..solutions import solution_for
 from . import _options
 from ._many import load_solution
@@ -99,6 +99,7 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    filter = normalize_filter(args.filter)
     table = _read(args.table)
     out = args.output or args.table.with_name(args.table.stem + "_meta" + args.table.suffix)
     if _same_file(args.table, out):
@@ -133,9 +134,8 @@ def run(args: argparse.Namespace) -> int:
     for chip in (1, 2):
         sel = (chips == chip) & ~missing
         if sel.any():
-            sol = solution_for(solution, args.filter, chip,
-                               what=f"--filter {args.filter.upper()} chip {chip}")
-            model = distortion_model(args.filter, chip, solution=sol, bounds_error=False)
+            sol = solution_for(solution, filter, chip, what=f"--filter {filter} chip {chip}")
+            model = distortion_model(filter, chip, solution=sol, bounds_error=False)
             X[sel], Y[sel] = model(x[sel], y[sel])
     off = ~missing & ~(np.isfinite(X) & np.isfinite(Y))
     if args.off_chip == "error" and (missing.any() or off.any()):
@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
     table["X"], table["Y"] = X, Y
     table["X"].description = "meta-frame x, Bellini et al. (2011), paper convention"
     table["Y"].description = "meta-frame y, Bellini et al. (2011), paper convention"
-    table.meta["WFC3GWCS"] = f"meta frame of Bellini et al. (2011), filter {args.filter.upper()}"
+    table.meta["WFC3GWCS"] = f"meta frame of Bellini et al. (2011), filter {filter}"
     fmt = {".csv": "ascii.csv", ".ecsv": "ascii.ecsv"}.get(out.suffix.lower())
     table.write(out, format=fmt, overwrite=args.overwrite) if fmt else table.write(
         out, overwrite=args.overwrite)
