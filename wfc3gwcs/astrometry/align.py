@@ -341,10 +341,53 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         Unknown ``fit``, inputs of different lengths, WCSs that do not share a tangent
         plane, fewer than ``min_stars`` usable stars, or a degenerate star configuration.
     """
-    from gwcs import WCS
-
     if fit not in FIT_MODELS:
         raise ValueError(f"fit must be one of {tuple(FIT_MODELS)}, got {fit!r}")
+    labels, single, wcss, xys, radecs, radec = _align_inputs(wcs, xy, radec)
+    _check_shared_tangent_plane(wcss)
+    n_par = len(FIT_MODELS[fit])
+    need = {"shift": 3, "rscale": 4, "general": 6}[fit] if min_stars is None else min_stars
+    need = max(int(need), math.ceil(n_par / 2) + 1)
+
+    pieces, inputs = _tangent_pairs(wcss, xys, radecs)
+    xi, eta, xi_r, eta_r = (np.concatenate([p[k] for p in pieces]) for k in range(4))
+    finite = np.isfinite(xi) & np.isfinite(eta) & np.isfinite(xi_r) & np.isfinite(eta_r)
+    n_in = int(finite.sum())
+    if n_in < need:
+        raise ValueError(
+            f"align(fit={fit!r}) needs at least {need} matched stars on the image(s), got"
+            f" {n_in} (of {finite.size} given; the others are off the image or non-finite)"
+        )
+    p, rx, ry, use, iterations = _clipped_fit(
+        fit, (xi, eta, xi_r, eta_r), finite, need=need, sigma=sigma, maxiter=maxiter,
+        clip_floor_mas=clip_floor_mas)
+    result = _alignment_fit(fit, p, (xi, eta), (rx, ry), use, n_in=n_in,
+                            iterations=iterations, pieces=pieces, first=wcss[0])
+    if reference_name is None:
+        meta = getattr(getattr(radec, "info", None), "meta", None)
+        reference_name = meta.get("name") if isinstance(meta, dict) else None
+    report = alignment_record(result, reference_name)
+    corrected = [_corrected_copy(w, result.matrix, result.shift, report) for w in wcss]
+    for w, (x, y, ra, dec) in zip(corrected, inputs, strict=True):
+        xr, yr = w.invert(ra, dec)
+        result.residuals_px.append((np.asarray(xr) - x, np.asarray(yr) - y))
+    if labels is not None:
+        return ChipWCSs(zip(labels, corrected, strict=True)), result
+    return (corrected[0] if single else corrected), result
+
+
+def _align_inputs(wcs, xy, radec) -> tuple[list[str] | None, bool, list, list, list, Any]:
+    """:func:`align`'s inputs as lists, one entry per WCS.
+
+    Returns
+    -------
+    (labels, single, wcss, xys, radecs, radec)
+        The chip labels taken from an ExposureWCS or a mapping (None otherwise), whether
+        one WCS was given, the WCSs, their pixel and reference positions, and ``radec`` as
+        :func:`align` goes on to read it (a list when it was given by label).
+    """
+    from gwcs import WCS
+
     labels = None
     if isinstance(getattr(wcs, "wcs", None), dict):  # an ExposureWCS: {label: WCS}
         wcs = wcs.wcs
@@ -369,6 +412,12 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         if not (len(xys) == len(radecs) == len(wcss)):
             raise ValueError(f"give one xy and one radec per WCS: {len(wcss)} WCS(s),"
                              f" {len(xys)} xy, {len(radecs)} radec")
+    return labels, single, wcss, xys, radecs, radec
+
+
+def _check_shared_tangent_plane(wcss: list[WCS]) -> None:
+    """Raise ValueError unless the WCSs are our pipelines with one tangent plane and one
+    pointing (the chips of one exposure), so one correction fits them all."""
     for w in wcss:
         _check_pipeline(w)
     ref_sig = _tangent_signature(wcss[0])
@@ -382,10 +431,16 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
                 f"WCS {i} does not share the tangent plane and pointing of WCS 0; align the"
                 " chips of one exposure (built with one Pointing) together, or each alone"
             )
-    n_par = len(FIT_MODELS[fit])
-    need = {"shift": 3, "rscale": 4, "general": 6}[fit] if min_stars is None else min_stars
-    need = max(int(need), math.ceil(n_par / 2) + 1)
 
+
+def _tangent_pairs(wcss: list[WCS], xys: list, radecs: list) -> tuple[list, list]:
+    """The measured and reference tangent-plane positions of each WCS's stars.
+
+    Returns
+    -------
+    (pieces, inputs)
+        Per WCS, ``(xi, eta, xi_ref, eta_ref)`` (arcsec) and ``(x, y, ra, dec)`` as given.
+    """
     pieces, inputs = [], []
     for i, (w, pxy, sky) in enumerate(zip(wcss, xys, radecs, strict=True)):
         x, y = _xy_pair(pxy, f"xy[{i}]")
@@ -398,31 +453,42 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         xi_r, eta_r = w.get_transform("world", "tangent")(ra, dec)
         pieces.append((np.asarray(xi), np.asarray(eta), np.asarray(xi_r), np.asarray(eta_r)))
         inputs.append((x, y, ra, dec))
-    xi, eta, xi_r, eta_r = (np.concatenate([p[k] for p in pieces]) for k in range(4))
-    finite = np.isfinite(xi) & np.isfinite(eta) & np.isfinite(xi_r) & np.isfinite(eta_r)
-    n_in = int(finite.sum())
-    if n_in < need:
-        raise ValueError(
-            f"align(fit={fit!r}) needs at least {need} matched stars on the image(s), got"
-            f" {n_in} (of {finite.size} given; the others are off the image or non-finite)"
-        )
+    return pieces, inputs
 
-    def solve(mask):
-        design = _design(fit, xi[mask], eta[mask])
-        if np.linalg.matrix_rank(design) < n_par:
-            raise ValueError(f"align(fit={fit!r}): the {int(mask.sum())} stars do not constrain"
-                             " all parameters (degenerate configuration, e.g. collinear)")
-        target = np.concatenate([xi_r[mask], eta_r[mask]])
-        if fit == "shift":  # A = I is fixed: fit d to reference minus measured
-            target = target - np.concatenate([xi[mask], eta[mask]])
-        sol, *_ = np.linalg.lstsq(design, target, rcond=None)
-        m, d = _matrix_shift(fit, sol)
-        return (sol, xi_r - (m[0, 0] * xi + m[0, 1] * eta + d[0]),
-                eta_r - (m[1, 0] * xi + m[1, 1] * eta + d[1]))
 
+def _solve(fit: str, positions: tuple[np.ndarray, ...], mask: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One least-squares fit of the stars in ``mask``: the parameters and the residuals
+    (reference minus corrected, arcsec) of every star along xi and eta."""
+    xi, eta, xi_r, eta_r = positions
+    n_par = len(FIT_MODELS[fit])
+    design = _design(fit, xi[mask], eta[mask])
+    if np.linalg.matrix_rank(design) < n_par:
+        raise ValueError(f"align(fit={fit!r}): the {int(mask.sum())} stars do not constrain"
+                         " all parameters (degenerate configuration, e.g. collinear)")
+    target = np.concatenate([xi_r[mask], eta_r[mask]])
+    if fit == "shift":  # A = I is fixed: fit d to reference minus measured
+        target = target - np.concatenate([xi[mask], eta[mask]])
+    sol, *_ = np.linalg.lstsq(design, target, rcond=None)
+    m, d = _matrix_shift(fit, sol)
+    return (sol, xi_r - (m[0, 0] * xi + m[0, 1] * eta + d[0]),
+            eta_r - (m[1, 0] * xi + m[1, 1] * eta + d[1]))
+
+
+def _clipped_fit(fit: str, positions: tuple[np.ndarray, ...], finite: np.ndarray, *,
+                 need: int, sigma: float, maxiter: int, clip_floor_mas: float):
+    """Fit, clip at ``sigma`` robust standard deviations, refit, until no star changes
+    state or ``maxiter`` passes.
+
+    Returns
+    -------
+    (parameters, rx, ry, use, iterations)
+        The last fit's parameters and residuals (arcsec), the stars it used, the passes.
+    """
     use = finite.copy()
+    n_in = int(finite.sum())
     iterations = 0
-    p, rx, ry = solve(use)
+    p, rx, ry = _solve(fit, positions, use)
     while iterations < maxiter:
         iterations += 1
         new_use = finite.copy()
@@ -441,7 +507,18 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
         if np.array_equal(new_use, use):
             break
         use = new_use
-        p, rx, ry = solve(use)
+        p, rx, ry = _solve(fit, positions, use)
+    return p, rx, ry, use, iterations
+
+
+def _alignment_fit(fit: str, p: np.ndarray, measured: tuple[np.ndarray, np.ndarray],
+                   residuals: tuple[np.ndarray, np.ndarray], use: np.ndarray, *, n_in: int,
+                   iterations: int, pieces: list, first: WCS) -> AlignmentFit:
+    """The :class:`AlignmentFit` of the final fit: covariance-scaled uncertainties, rms,
+    and the masks and residuals split back per WCS (``residuals_px`` left to fill)."""
+    xi, eta = measured
+    rx, ry = residuals
+    n_par = len(FIT_MODELS[fit])
     design = _design(fit, xi[use], eta[use])
     resid = np.concatenate([rx[use], ry[use]])
     dof = max(resid.size - n_par, 1)
@@ -449,30 +526,19 @@ def align(wcs: WCS | Sequence[WCS], xy, radec, *, fit: str = "rscale", sigma: fl
     cov = var * np.linalg.inv(design.T @ design)
     n_used = int(use.sum())
     rms_arcsec = math.sqrt(float(np.mean(rx[use] ** 2 + ry[use] ** 2)))
-    nominal = wcss[0].get_transform("meta", "tangent")["plate_scale_x"].factor.value
+    nominal = first.get_transform("meta", "tangent")["plate_scale_x"].factor.value
     # Split masks and residuals back per WCS.
-    used, residuals = [], []
+    used, per_wcs = [], []
     start = 0
     for piece in pieces:
         n = piece[0].size
         used.append(use[start:start + n].copy())
-        residuals.append((rx[start:start + n] * 1e3, ry[start:start + n] * 1e3))
+        per_wcs.append((rx[start:start + n] * 1e3, ry[start:start + n] * 1e3))
         start += n
     m, d = _matrix_shift(fit, p)
-    result = AlignmentFit(
+    return AlignmentFit(
         fit=fit, matrix=m, shift=d, parameters=_derived(fit, p),
         uncertainties=_derived_uncertainties(fit, p, cov), rms_mas=rms_arcsec * 1e3,
         rms_px=rms_arcsec / float(nominal), n_used=n_used, n_rejected=n_in - n_used,
-        n_input=n_in, used=used, residuals_mas=residuals, iterations=iterations,
+        n_input=n_in, used=used, residuals_mas=per_wcs, iterations=iterations,
     )
-    if reference_name is None:
-        meta = getattr(getattr(radec, "info", None), "meta", None)
-        reference_name = meta.get("name") if isinstance(meta, dict) else None
-    report = alignment_record(result, reference_name)
-    corrected = [_corrected_copy(w, m, d, report) for w in wcss]
-    for w, (x, y, ra, dec) in zip(corrected, inputs, strict=True):
-        xr, yr = w.invert(ra, dec)
-        result.residuals_px.append((np.asarray(xr) - x, np.asarray(yr) - y))
-    if labels is not None:
-        return ChipWCSs(zip(labels, corrected, strict=True)), result
-    return (corrected[0] if single else corrected), result

@@ -301,6 +301,38 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
     """
     exposures = list(exposures)
     catalogs = list(catalogs)
+    wcss, stars = _checked_inputs(exposures, catalogs, epochs, passes)
+    names = [getattr(e, "source", "") or f"exposure {i}" for i, e in enumerate(exposures)]
+    refs = None
+    if reference is not None:
+        refs = [reference_at_epoch(reference, None if epochs is None else epochs[i],
+                                   reference_epoch=reference_epoch)
+                for i in range(len(exposures))]
+    fits_, counts = _run_passes(wcss, stars, refs, fit=fit, sigma=sigma,
+                                search_radius=search_radius, max_separation=max_separation,
+                                passes=passes, scheduler=scheduler, jobs=jobs)
+    if reference_name is None:
+        meta = getattr(reference, "meta", None)
+        reference_name = (meta.get("name") if isinstance(meta, Mapping) else None) if (
+            reference is not None) else f"relative to {names[0]}"
+    _record_alignments(wcss, fits_, counts, reference_name, passes)
+    aligned = []
+    for e, w in zip(exposures, wcss, strict=True):
+        if isinstance(getattr(e, "wcs", None), dict):
+            aligned.append(dataclasses.replace(e, wcs=w))
+        else:
+            aligned.append(w)
+    reports = [ExposureAlignment(names[i], fits_[i], counts[i],
+                                 None if epochs is None else _to_time(epochs[i]))
+               for i in range(len(exposures))]
+    return aligned, reports
+
+
+def _checked_inputs(exposures: list, catalogs: list, epochs: Sequence[Any] | None,
+                    passes: int) -> tuple[list[dict], list[dict]]:
+    """Each exposure's WCSs and star positions per chip, after checking
+    :func:`align_exposures`'s inputs agree (one catalog and epoch per exposure, chips the
+    exposure has)."""
     if len(catalogs) != len(exposures):
         raise ValueError(f"give one catalog per exposure: {len(exposures)} exposure(s),"
                          f" {len(catalogs)} catalog(s)")
@@ -317,21 +349,30 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
             raise ValueError(f"catalog {i} names chips {sorted(unknown)} not in exposure {i}"
                              f" ({sorted(w)})")
         stars.append({lab: _xy(cat[lab], f"catalog {i} {lab}") for lab in w if lab in cat})
-    names = [getattr(e, "source", "") or f"exposure {i}" for i, e in enumerate(exposures)]
-    fits_: list[AlignmentFit | None] = [None] * len(exposures)
-    counts = [0] * len(exposures)
-    refs = None
-    if reference is not None:
-        refs = [reference_at_epoch(reference, None if epochs is None else epochs[i],
-                                   reference_epoch=reference_epoch)
-                for i in range(len(exposures))]
+    return wcss, stars
+
+
+def _run_passes(wcss: list[dict], stars: list[dict], refs: list | None, *, fit: str,
+                sigma: float, search_radius, max_separation, passes: int, scheduler: Any,
+                jobs: int | None) -> tuple[list[AlignmentFit | None], list[int]]:
+    """The match-and-fit passes of :func:`align_exposures`; ``wcss`` is updated in place.
+
+    Returns
+    -------
+    (fits, counts)
+        Per exposure, the passes' fits composed into one (None for the held-fixed one)
+        and the number of stars matched in the last pass.
+    """
+    n_exp = len(wcss)
+    fits_: list[AlignmentFit | None] = [None] * n_exp
+    counts = [0] * n_exp
     for p in range(passes):
         radius = search_radius if p == 0 else None
         if refs is not None:  # independent fits: wherever the scheduler runs them
             from ..scheduling import completed
 
             shared = (wcss, stars, refs, fit, sigma, radius, max_separation)
-            for outcome in completed(_fit_one, range(len(exposures)), scheduler=scheduler,
+            for outcome in completed(_fit_one, range(n_exp), scheduler=scheduler,
                                      jobs=jobs, shared=shared):
                 if outcome.error is not None:
                     raise outcome.error
@@ -339,37 +380,23 @@ def align_exposures(exposures: Sequence[Any], catalogs: Sequence[Mapping[str, An
                 wcss[i], step, counts[i] = outcome.value
                 fits_[i] = _compose(fits_[i], step)
             continue
-        for i in range(len(exposures)):
-            if refs is not None:
-                ref = refs[i]
-            elif i == 0:
-                continue  # held fixed
-            else:
-                others = [j for j in range(len(exposures)) if j != i and (j < i or p > 0)]
-                ref = _mean_catalog([_sky(wcss[j], stars[j]) for j in others],
-                                    max_separation)
+        for i in range(1, n_exp):  # exposure 0 is held fixed
+            others = [j for j in range(n_exp) if j != i and (j < i or p > 0)]
+            ref = _mean_catalog([_sky(wcss[j], stars[j]) for j in others], max_separation)
             wcss[i], step, counts[i] = _match_and_fit(
                 wcss[i], stars[i], ref, fit, sigma, radius, max_separation)
             fits_[i] = _compose(fits_[i], step)
+    return fits_, counts
+
+
+def _record_alignments(wcss: list[dict], fits_: list[AlignmentFit | None], counts: list[int],
+                       reference_name: str | None, passes: int) -> None:
+    """Put each fitted exposure's alignment record on its corrected WCSs (in place)."""
     from .align import alignment_record
 
-    if reference_name is None:
-        meta = getattr(reference, "meta", None)
-        reference_name = (meta.get("name") if isinstance(meta, Mapping) else None) if (
-            reference is not None) else f"relative to {names[0]}"
     for i, result in enumerate(fits_):
         if result is None:
             continue
         record = alignment_record(result, reference_name, method="align_exposures",
                                   passes=passes, matched=counts[i])
         wcss[i] = {lab: _with_alignment(w, record) for lab, w in wcss[i].items()}
-    aligned = []
-    for e, w in zip(exposures, wcss, strict=True):
-        if isinstance(getattr(e, "wcs", None), dict):
-            aligned.append(dataclasses.replace(e, wcs=w))
-        else:
-            aligned.append(w)
-    reports = [ExposureAlignment(names[i], fits_[i], counts[i],
-                                 None if epochs is None else _to_time(epochs[i]))
-               for i in range(len(exposures))]
-    return aligned, reports
