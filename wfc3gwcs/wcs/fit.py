@@ -209,28 +209,68 @@ def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
     PointingFitError
         If the fit diverges (sky positions that are not one pointing's).
     """
-    if len(meta) != len(sky) or not meta:
-        raise ValueError("meta and sky need the same, non-zero number of groups")
-    labels = [str(i) for i in range(len(meta))] if labels is None else list(labels)
-    if len(labels) != len(meta):
-        raise ValueError("labels must name each group")
-    groups = _as_flat([(m[0], m[1], s[0], s[1]) for m, s in zip(meta, sky, strict=True)])
-    X = np.concatenate([g[0] for g in groups])
-    Y = np.concatenate([g[1] for g in groups])
-    ra = np.concatenate([g[2] for g in groups])
-    dec = np.concatenate([g[3] for g in groups])
-    good = np.isfinite(X) & np.isfinite(Y) & np.isfinite(ra) & np.isfinite(dec)
-    if good.sum() < 3:
-        raise ValueError(f"need at least 3 finite positions to fit a pointing, got"
-                         f" {int(good.sum())}")
+    labels, groups, good = _fit_inputs(meta, sky, labels)
     sizes = [g[0].size for g in groups]
-    X, Y, ra, dec = X[good], Y[good], ra[good], dec[good]
+    X, Y, ra, dec = (np.concatenate([g[k] for g in groups])[good] for k in range(4))
     u, v = X - reference[0], Y - reference[1]
     n = u.size
     design = np.zeros((2 * n, 4))
     design[:n, 0], design[:n, 1], design[:n, 2] = -u, v, 1.0
     design[n:, 0], design[n:, 1], design[n:, 3] = v, u, 1.0
     nominal = PLATE_SCALE_MAS * 1e-3 * vafactor  # arcsec per pixel
+    pointing, (a, b, k), passes = _iterate_pointing(
+        design, (u, v), (ra, dec), nominal, vafactor=vafactor, fix_scale=fix_scale,
+        reference=reference)
+    # Residuals on the final tangent plane (tx, ty ~ 0 there).
+    xi, eta = tangent_to_world(pointing).inverse(ra, dec)
+    model = design @ np.array([a, b, 0.0, 0.0])
+    resid = np.hypot(xi - model[:n], eta - model[n:]) / k
+    fit = PointingFit(
+        pointing=pointing, rms_px=float(np.sqrt(np.mean(resid**2))), max_px=float(resid.max()),
+        n_points=int(n), fixed_scale=bool(fix_scale), scale_mas=k * 1e3,
+        nominal_scale_mas=nominal * 1e3, per_group=_per_group(resid, good, labels, sizes),
+        passes=passes,
+    )
+    log.info("pointing fit: %s", fit.summary())
+    return fit
+
+
+def _fit_inputs(meta, sky, labels) -> tuple[list[str], list, np.ndarray]:
+    """:func:`fit_pointing`'s groups checked and flattened.
+
+    Returns
+    -------
+    (labels, groups, good)
+        The groups' names, their ``(X, Y, ra, dec)`` flat float arrays, and the mask of
+        the finite positions of all groups concatenated.
+    """
+    if len(meta) != len(sky) or not meta:
+        raise ValueError("meta and sky need the same, non-zero number of groups")
+    labels = [str(i) for i in range(len(meta))] if labels is None else list(labels)
+    if len(labels) != len(meta):
+        raise ValueError("labels must name each group")
+    groups = _as_flat([(m[0], m[1], s[0], s[1]) for m, s in zip(meta, sky, strict=True)])
+    X, Y, ra, dec = (np.concatenate([g[k] for g in groups]) for k in range(4))
+    good = np.isfinite(X) & np.isfinite(Y) & np.isfinite(ra) & np.isfinite(dec)
+    if good.sum() < 3:
+        raise ValueError(f"need at least 3 finite positions to fit a pointing, got"
+                         f" {int(good.sum())}")
+    return labels, groups, good
+
+
+def _iterate_pointing(design: np.ndarray, uv: tuple[np.ndarray, np.ndarray],
+                      radec: tuple[np.ndarray, np.ndarray], nominal: float, *,
+                      vafactor: float, fix_scale: bool, reference: tuple[float, float]):
+    """Refit the conformal map on the tangent plane of the last pointing until the tangent
+    point moves less than ``_CONVERGED_ARCSEC``.
+
+    Returns
+    -------
+    (pointing, (a, b, k), passes)
+        The pointing, the last fit's matrix terms and scale (arcsec per pixel), the passes.
+    """
+    u, v = uv
+    ra, dec = radec
     ra0, dec0 = mean_direction(ra, dec)
     pointing = Pointing(ra0, dec0, 0.0, vafactor=vafactor, reference=reference)
     passes = 0
@@ -257,10 +297,12 @@ def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
                             scale_ratio=k / nominal, reference=reference)
         if math.hypot(tx, ty) < _CONVERGED_ARCSEC:
             break
-    # Residuals on the final tangent plane (tx, ty ~ 0 there).
-    xi, eta = tangent_to_world(pointing).inverse(ra, dec)
-    model = design @ np.array([a, b, 0.0, 0.0])
-    resid = np.hypot(xi - model[:n], eta - model[n:]) / k
+    return pointing, (a, b, k), passes
+
+
+def _per_group(resid: np.ndarray, good: np.ndarray, labels: list[str], sizes: list[int]
+               ) -> dict[str, tuple[float, float, int]]:
+    """``{label: (rms, max, count)}`` of the residuals (pixels) of each group with any."""
     full = np.full(good.size, np.nan)
     full[good] = resid
     per_group = {}
@@ -271,10 +313,4 @@ def fit_pointing(meta: Sequence[tuple[np.ndarray, np.ndarray]],
         start += size
         if r.size:
             per_group[label] = (float(np.sqrt(np.mean(r**2))), float(r.max()), int(r.size))
-    fit = PointingFit(
-        pointing=pointing, rms_px=float(np.sqrt(np.mean(resid**2))), max_px=float(resid.max()),
-        n_points=int(n), fixed_scale=bool(fix_scale), scale_mas=k * 1e3,
-        nominal_scale_mas=nominal * 1e3, per_group=per_group, passes=passes,
-    )
-    log.info("pointing fit: %s", fit.summary())
-    return fit
+    return per_group

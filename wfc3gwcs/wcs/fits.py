@@ -222,6 +222,32 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
                           f" {[h.name for h in hdulist]}") from exc
     primary, header = hdulist[0].header, hdu.header
     where = f"extension {ext!r}"
+    _check_detector(primary, header, where)
+    header_filter = str(_value(primary, header, "FILTER", "")).strip().upper()
+    chosen = _solution_filter(header_filter, filter, use_nearest_filter, where)
+    ccdchip = header.get("CCDCHIP", primary.get("CCDCHIP"))
+    if ccdchip not in (1, 2):
+        raise HeaderError(f"{where}: CCDCHIP = {ccdchip!r}; needs 1 (UVIS1) or 2 (UVIS2)")
+    data_shape, shape, ltv = _image_geometry(primary, header, where)
+    parsed = _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
+    check_wcs_keywords(header, where)  # after astropy's own warnings were shown
+    vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
+                              "VAFACTOR", where, within=VAFACTOR_RANGE,
+                              why="a velocity-aberration factor; |v| / c < 1.4e-4 for HST")
+    orientat = header.get("ORIENTAT")
+    if header_wcs is not None:
+        header_wcs[(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header))] = parsed
+    return ChipHeader(
+        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
+        filter=chosen, header_filter=header_filter, chip=2 if ccdchip == 1 else 1,
+        ccdchip=int(ccdchip), vafactor=vafactor, ltv=ltv, shape=shape, data_shape=data_shape,
+        wcsname=str(header.get("WCSNAME", "")).strip(),
+        orientat=None if orientat is None else keyword_number(orientat, "ORIENTAT", where),
+    )
+
+
+def _check_detector(primary: fits.Header, header: fits.Header, where: str) -> None:
+    """Refuse another instrument or detector, and binned data."""
     instrume = str(_value(primary, header, "INSTRUME", "")).strip()
     if instrume.upper() != "WFC3":
         raise HeaderError(f"{where}: INSTRUME = {instrume!r}; the Bellini et al. (2011)"
@@ -239,7 +265,12 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
         raise HeaderError(f"{where}: binned data ({found});"
                           " the solution needs unbinned pixels (BINAXIS1 = BINAXIS2 = 1,"
                           " LTM1_1 = LTM2_2 = 1)")
-    header_filter = str(_value(primary, header, "FILTER", "")).strip().upper()
+
+
+def _solution_filter(header_filter: str, filter: str | None, use_nearest_filter: bool,
+                     where: str) -> str:
+    """The filter whose solution applies: the caller's, else FILTER if it has one, else
+    (if allowed) the nearest in wavelength."""
     if filter is not None:
         from ..solution import normalize_filter
 
@@ -255,9 +286,13 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
                           f" solution; solutions exist for {', '.join(FILTERS)}. Pass"
                           " filter=... to choose one, or use_nearest_filter=True to take the"
                           " nearest in wavelength.")
-    ccdchip = header.get("CCDCHIP", primary.get("CCDCHIP"))
-    if ccdchip not in (1, 2):
-        raise HeaderError(f"{where}: CCDCHIP = {ccdchip!r}; needs 1 (UVIS1) or 2 (UVIS2)")
+    return chosen
+
+
+def _image_geometry(primary: fits.Header, header: fits.Header, where: str
+                    ) -> tuple[tuple[int, int], tuple[int, int], tuple[float, float]]:
+    """``(data_shape, shape, ltv)`` of a 2-D SCI extension, checked to lie within the chip
+    (see :class:`ChipHeader`)."""
     naxis = keyword_number(header.get("NAXIS", 0), "NAXIS", where, integer=True)
     if naxis != 2:
         raise HeaderError(f"{where}: NAXIS = {naxis}; needs a 2-D image")
@@ -275,21 +310,7 @@ def read_chip_header(hdulist: fits.HDUList, ext: ExtSpec, *, filter: str | None 
         shape, ltv = check_image_geometry(shape, ltv)
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
-    parsed = _header_wcs(hdulist, key, where)  # refuse now if there is no celestial WCS
-    check_wcs_keywords(header, where)  # after astropy's own warnings were shown
-    vafactor = keyword_number(header.get("VAFACTOR", primary.get("VAFACTOR", 1.0)),
-                              "VAFACTOR", where, within=VAFACTOR_RANGE,
-                              why="a velocity-aberration factor; |v| / c < 1.4e-4 for HST")
-    orientat = header.get("ORIENTAT")
-    if header_wcs is not None:
-        header_wcs[(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header))] = parsed
-    return ChipHeader(
-        ext=(str(header.get("EXTNAME", "SCI")).strip().upper(), extver(header)),
-        filter=chosen, header_filter=header_filter, chip=2 if ccdchip == 1 else 1,
-        ccdchip=int(ccdchip), vafactor=vafactor, ltv=ltv, shape=shape, data_shape=data_shape,
-        wcsname=str(header.get("WCSNAME", "")).strip(),
-        orientat=None if orientat is None else keyword_number(orientat, "ORIENTAT", where),
-    )
+    return data_shape, shape, ltv
 
 
 def _header_wcs(hdulist: fits.HDUList, ext, where: str = "") -> FitsWCS:

@@ -163,6 +163,46 @@ def self_calibrate(
     CalibrationResult
     """
     t_start = time.perf_counter()
+    data, filt, chips, solutions, skew = _starting_point(
+        catalogs, initial, origin, min_exposures=min_exposures, min_stars=min_stars,
+        min_roll_difference=min_roll_difference, min_dither=min_dither, fix_skew=fix_skew)
+
+    frame = MasterFrame(data, chips, min_measurements, clip_floor, make_mapper(scheduler))
+    edges = magnitude_bins(data.mag)
+    chip_stage = ChipStage(chips, fit_tables=fit_tables, deconvolve=deconvolve,
+                           min_stars=min_stars, clip=clip, clip_floor=clip_floor, skew=skew,
+                           accelerate=accelerate, accelerate_memory=accelerate_memory)
+    stage = chip_stage.run(data, frame, solutions, edges, max_iterations=max_iterations,
+                           tolerance=tolerance, filt=filt, progress=progress)
+    solutions, diagnostics = stage.solutions, list(stage.diagnostics)
+    _warn_chip_stage(stage, chips, diagnostics, fit_tables=fit_tables, min_stars=min_stars,
+                     max_iterations=max_iterations, tolerance=tolerance)
+
+    lin, final = _linear_terms(
+        data, frame, solutions, stage, edges, chips, diagnostics, reference=reference,
+        clip=clip, clip_floor=clip_floor, accelerate=accelerate,
+        accelerate_memory=accelerate_memory, linear_iterations=linear_iterations,
+        tolerance=tolerance, filt=filt, progress=progress, min_stars=min_stars)
+    result = _result(data, final, frame, solutions, lin, stage, diagnostics, edges,
+                     clip=clip, clip_floor=clip_floor, fit_tables=fit_tables,
+                     min_measurements=min_measurements)
+    result.meta = {"filter": filt, "seconds": time.perf_counter() - t_start}
+    log.info("self-calibration %s done in %.1f s (%s)", filt, result.meta["seconds"],
+             "converged" if stage.converged else "NOT converged")
+    return result
+
+
+def _starting_point(catalogs, initial, origin, *, min_exposures: int, min_stars: int,
+                    min_roll_difference: float, min_dither: float, fix_skew: bool):
+    """The measurements and initial solutions of :func:`self_calibrate`, after the
+    degeneracy checks of the exposures' first registration.
+
+    Returns
+    -------
+    (data, filt, chips, solutions, skew)
+        The :class:`Measurements`, the filter, the chips measured, the initial solution
+        of each chip and the skew terms held fixed (None unless ``fix_skew``).
+    """
     initial = solutions_by_chip(initial)  # any solution= value (wfc3gwcs.solutions)
     data, filt = prepare(catalogs, origin, filter_hint(initial))
     chips = sorted(int(c) for c in np.unique(data.chip))
@@ -174,25 +214,19 @@ def self_calibrate(
     skew = {c: (solutions[c].b[0], solutions[c].b[1]) for c in chips} if fix_skew else None
     transforms = register(data, solutions, min_stars)
     check_geometry(transforms, chips, min_roll_difference, min_dither, fix_skew)
+    return data, filt, chips, solutions, skew
 
-    frame = MasterFrame(data, chips, min_measurements, clip_floor, make_mapper(scheduler))
-    edges = magnitude_bins(data.mag)
-    chip_stage = ChipStage(chips, fit_tables=fit_tables, deconvolve=deconvolve,
-                           min_stars=min_stars, clip=clip, clip_floor=clip_floor, skew=skew,
-                           accelerate=accelerate, accelerate_memory=accelerate_memory)
-    stage = chip_stage.run(data, frame, solutions, edges, max_iterations=max_iterations,
-                           tolerance=tolerance, filt=filt, progress=progress)
-    solutions, diagnostics = stage.solutions, list(stage.diagnostics)
-    refused_cells = {c: int(stage.refused[c].sum()) for c in chips}
-    if fit_tables and any(refused_cells.values()):
-        warnings.warn(f"{refused_cells} cell(s) per chip hold fewer than min_stars="
-                      f"{min_stars} measurements and keep their previous table value",
-                      SparseCellWarning, stacklevel=2)
-    if not stage.converged:
-        warnings.warn(f"self-calibration did not converge in {max_iterations} iterations: "
-                      f"last rms change {diagnostics[-1].rms_change:.2e} px > tolerance "
-                      f"{tolerance:.1e} px", ConvergenceWarning, stacklevel=2)
 
+def _linear_terms(data: Measurements, frame: MasterFrame, solutions, stage, edges,
+                  chips: list[int], diagnostics: list, *, reference: Table | None, clip: float,
+                  clip_floor: float, accelerate: bool, accelerate_memory: int,
+                  linear_iterations: int, tolerance: float, filt, progress,
+                  min_stars: int) -> tuple[LinearTerms, FrameFit]:
+    """The linear terms after the chip stage, and the last frame solve.
+
+    The chip[2]-to-chip[1] stage runs when both chips are measured (its diagnostics are
+    appended to ``diagnostics``); ``SCALE`` is taken relative to ``reference`` if given.
+    """
     lin = solutions[chips[0]].linear
     joint = None
     if chips == [1, 2]:
@@ -208,13 +242,22 @@ def self_calibrate(
     if reference is not None:
         scale = reference_scale(data, final, reference, min_stars)
         lin = LinearTerms(lin.dx, lin.dy, lin.A, lin.B, lin.C, lin.D, scale, lin.DX, lin.DY)
-    result = _result(data, final, frame, solutions, lin, stage, diagnostics, edges,
-                     clip=clip, clip_floor=clip_floor, fit_tables=fit_tables,
-                     min_measurements=min_measurements)
-    result.meta = {"filter": filt, "seconds": time.perf_counter() - t_start}
-    log.info("self-calibration %s done in %.1f s (%s)", filt, result.meta["seconds"],
-             "converged" if stage.converged else "NOT converged")
-    return result
+    return lin, final
+
+
+def _warn_chip_stage(stage, chips: list[int], diagnostics: list, *, fit_tables: bool,
+                     min_stars: int, max_iterations: int, tolerance: float) -> None:
+    """Warn (at the caller of :func:`self_calibrate`) of sparse cells and of a chip stage
+    that did not converge."""
+    refused_cells = {c: int(stage.refused[c].sum()) for c in chips}
+    if fit_tables and any(refused_cells.values()):
+        warnings.warn(f"{refused_cells} cell(s) per chip hold fewer than min_stars="
+                      f"{min_stars} measurements and keep their previous table value",
+                      SparseCellWarning, stacklevel=3)
+    if not stage.converged:
+        warnings.warn(f"self-calibration did not converge in {max_iterations} iterations: "
+                      f"last rms change {diagnostics[-1].rms_change:.2e} px > tolerance "
+                      f"{tolerance:.1e} px", ConvergenceWarning, stacklevel=3)
 
 
 def _result(data: Measurements, final: FrameFit, frame: MasterFrame, solutions, lin,
