@@ -1,7 +1,7 @@
 """Every module that logs does so through ``logging.getLogger(__name__)``.
 
-So a user filters by the module path (``wfc3gwcs.wcs.fit``) or any parent
-(``wfc3gwcs.wcs``, ``wfc3gwcs``) with the standard logging configuration.
+So a user filters by the module path (``wfc3gwcs.pointing.fit``) or any parent
+(``wfc3gwcs.pointing``, ``wfc3gwcs``) with the standard logging configuration.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def module_loggers() -> dict[str, list[logging.Logger]]:
 
 def test_modules_log_under_their_own_name():
     found = module_loggers()
-    assert {"wfc3gwcs.wcs.fit", "wfc3gwcs.wcs.fits"} <= set(found)
+    assert {"wfc3gwcs.pointing.fit", "wfc3gwcs.wcs.fits"} <= set(found)
     for name, loggers in found.items():
         for logger in loggers:
             if name in PENDING:
@@ -44,4 +44,4 @@ def test_the_pointing_fit_is_logged_under_its_module(caplog):
     with caplog.at_level(logging.INFO, logger="wfc3gwcs"):
         wfc3gwcs.wcs_from_exposure(wfc3gwcs.wcs.bundled_exposure_path())
     names = {r.name for r in caplog.records if "pointing fit" in r.getMessage()}
-    assert names == {"wfc3gwcs.wcs.fit"}, names
+    assert names == {"wfc3gwcs.pointing.fit"}, names

@@ -9,8 +9,8 @@ from astropy.coordinates import SkyCoord
 
 from wfc3gwcs import distortion_model
 from wfc3gwcs.conventions import PLATE_SCALE_MAS
+from wfc3gwcs.pointing.fit import mean_direction
 from wfc3gwcs.wcs import FRAME_NAMES, REFERENCE_META, Pointing, fit_pointing
-from wfc3gwcs.wcs.fit import mean_direction
 from wfc3gwcs.wcs.frames import detector_frame, meta_frame, tangent_frame, world_frame
 from wfc3gwcs.wcs.transforms import (
     check_image_geometry,

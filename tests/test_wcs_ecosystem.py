@@ -12,7 +12,7 @@ from astropy.wcs import WCS as FitsWCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_solution_with_tables, example_wcs
 from wfc3gwcs.wcs import Pointing, build_wcs
-from wfc3gwcs.wcs.export import sip_error, to_fits_sip
+from wfc3gwcs.writeback.export import sip_error, to_fits_sip
 
 POINTING = Pointing(201.6905864, -47.4764162, 149.75)
 

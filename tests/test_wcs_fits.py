@@ -89,7 +89,7 @@ def test_fixed_scale_option(exposure):
 
 
 def test_fit_is_logged(caplog):
-    with caplog.at_level(logging.INFO, logger="wfc3gwcs.wcs"):
+    with caplog.at_level(logging.INFO, logger="wfc3gwcs.pointing"):
         wcs_from_exposure(DATA)
     assert any("pointing fit" in r.getMessage() and "rms" in r.getMessage()
                for r in caplog.records)

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 
 from wfc3gwcs.examples import example_solution_with_tables
+from wfc3gwcs.pointing import Pointing
 from wfc3gwcs.solution import bundled_solution
-from wfc3gwcs.wcs import build_wcs, fits_reuse
-from wfc3gwcs.wcs.lookup import lithographic_lines, wcs_to_fits
-from wfc3gwcs.wcs.pointing import Pointing
+from wfc3gwcs.wcs import build_wcs
+from wfc3gwcs.writeback import fits_reuse
+from wfc3gwcs.writeback.lookup import lithographic_lines, wcs_to_fits
 
 POINTINGS = [
     Pointing(201.69, -47.48, 149.8, vafactor=1.00011, scale_ratio=0.99962),
@@ -84,7 +85,7 @@ def test_cache_follows_the_solution_content():
 def test_a_transfer_that_fails_its_check_is_fitted_afresh(monkeypatch, caplog):
     monkeypatch.setattr(fits_reuse, "TRANSFER_TOLERANCE", 0.0)
     gw = build_wcs("F606W", 1, POINTINGS[0])
-    with caplog.at_level("INFO", logger="wfc3gwcs.wcs.fits_reuse"):
+    with caplog.at_level("INFO", logger="wfc3gwcs.writeback.fits_reuse"):
         result = fits_reuse.reused_fits_wcs(gw)
     assert "fitting it afresh" in caplog.text
     assert not any("reused" in n for n in result.notes)

@@ -114,7 +114,7 @@ def test_headerlet_made_by_stwcs_names_this_solution(written):
     assert ph["DISTNAME"] == f"ibc301qrq_{TAG}-{TAG}-{TAG}"
     assert ph["SIPNAME"] == f"ibc301qrq_{TAG}"
     assert ph["NPOLFILE"] == f"{TAG}_npl.fits" and ph["D2IMFILE"] == f"{TAG}_d2i.fits"
-    assert ph["WCSNAME"] == wfc3gwcs.wcs.update.DEFAULT_WCSNAME
+    assert ph["WCSNAME"] == wfc3gwcs.writeback.update.DEFAULT_WCSNAME
     assert sum(h.name == "WCSDVARR" for h in hlet) == 4
     assert sum(h.name == "D2IMARR" for h in hlet) == 4
 

@@ -1,4 +1,4 @@
-"""The pure builders of the write-back's identity keywords (wfc3gwcs.wcs.identity)."""
+"""The pure builders of the write-back's identity keywords (wfc3gwcs.writeback.identity)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from astropy.io import fits
 
 from wfc3gwcs.examples import example_solution_with_tables
 from wfc3gwcs.solution import bundled_solution
-from wfc3gwcs.wcs.headerlet import distortion_name
-from wfc3gwcs.wcs.identity import hst_terms, identity_keywords, solution_tag
+from wfc3gwcs.writeback.headerlet import distortion_name
+from wfc3gwcs.writeback.identity import hst_terms, identity_keywords, solution_tag
 
 
 def test_solution_tag_names_the_solution_by_content():

@@ -23,7 +23,7 @@ import wfc3gwcs
 from wfc3gwcs.examples import example_solution_with_tables
 from wfc3gwcs.wcs import wcs_from_exposure
 from wfc3gwcs.wcs.fits import bundled_exposure_path
-from wfc3gwcs.wcs.lookup import lithographic_lines
+from wfc3gwcs.writeback.lookup import lithographic_lines
 
 DATA = Path(bundled_exposure_path())  # the package's copy, the only one
 RMS_TARGET, MAX_TARGET, MARGIN = 0.002, 0.01, 1.0
@@ -146,7 +146,7 @@ def _sky_step(f, xl, y):
 def test_previous_wcs_is_kept_whole_in_a_headerlet(written):
     """The old primary WCS (with its SIP) and the alternates that shared its distortion
     are headerlets; only the OPUS key stays an alternate; restore gives the source back."""
-    from wfc3gwcs.wcs.headerlet import find_headerlets, read_headerlet
+    from wfc3gwcs.writeback.headerlet import find_headerlets, read_headerlet
 
     with fits.open(DATA) as src, fits.open(written["dst"]) as out:
         names = find_headerlets(out)

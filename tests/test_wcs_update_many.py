@@ -16,7 +16,7 @@ from astropy.wcs import WCS
 
 import wfc3gwcs
 from wfc3gwcs.testing.exposures import repointed_exposure
-from wfc3gwcs.wcs.lookup import lithographic_lines
+from wfc3gwcs.writeback.lookup import lithographic_lines
 
 POINTINGS = [(201.69, -47.48, 0.0, None), (10.5, 41.2, 37.0, "F555W"),
              (300.1, -5.3, 211.0, "F814W"), (85.0, 72.4, 98.0, "F438W")]
@@ -137,7 +137,7 @@ def test_an_interrupted_run_resumes(archive, tmp_path):
     (tmp_path / paths[1].name).write_bytes(b"half a file")  # a broken output is redone
     batch = wfc3gwcs.update_fits(paths, tmp_path, skip_existing=True)
     assert [r.value.skipped for r in batch] == [True, False, False, False]
-    assert all(wfc3gwcs.wcs.update.is_written_back(r.value.path) for r in batch)
+    assert all(wfc3gwcs.writeback.update.is_written_back(r.value.path) for r in batch)
 
 
 def test_many_needs_an_output_directory(archive, tmp_path):

@@ -28,11 +28,11 @@ _SOURCES: dict[str, tuple[str, ...]] = {
                 "fit_table"),
     ".resample": ("GridWCS", "output_grid", "pixel_map"),
     ".solution": ("CHIPS", "FILTERS", "LinearTerms", "Solution", "bundled_solution"),
-    ".wcs": ("Pointing", "PointingFit", "build_wcs", "fit_pointing", "wcs_from_exposure",
-             "wcs_from_fits"),
-    ".wcs.export": ("to_fits_sip",),
-    ".wcs.update": ("fits_wcs_extensions", "update_fits"),
-    ".wcs.restore": ("restore_fits", "restore_wcs"),
+    ".pointing": ("Pointing", "PointingFit", "fit_pointing"),
+    ".wcs": ("build_wcs", "wcs_from_exposure", "wcs_from_fits"),
+    ".writeback.export": ("to_fits_sip",),
+    ".writeback.update": ("fits_wcs_extensions", "update_fits"),
+    ".writeback.restore": ("restore_fits", "restore_wcs"),
 }
 _MODULE_OF = {name: module for module, names in _SOURCES.items() for name in names}
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 from typing import Any
 
 from ..conventions import CHIP_SHAPE_XY
+from ..pointing.pointing import Pointing
 from ..solution import Solution, bundled_solution, normalize_chip, normalize_filter
 from .fastwcs import FastWCS
 from .frames import detector_frame, meta_frame, tangent_frame, world_frame
-from .pointing import Pointing
 from .transforms import (
     check_image_geometry,
     detector_to_meta,
