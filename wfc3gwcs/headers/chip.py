@@ -13,6 +13,7 @@ import logging
 import os
 import re
 from dataclasses import dataclass
+from typing import TypeAlias, cast
 
 import numpy as np
 from astropy.io import fits
@@ -43,10 +44,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 #: A path to a FITS file or an open HDUList.
-PathOrHDUList = str | os.PathLike | fits.HDUList
+PathOrHDUList: TypeAlias = str | os.PathLike | fits.HDUList
 
 #: An extension: index, ``(EXTNAME, EXTVER)`` or ``"SCI,1"``.
-ExtSpec = int | tuple[str, int] | str
+ExtSpec: TypeAlias = int | tuple[str, int] | str
 
 
 def nearest_filter(name: str) -> str:
@@ -58,7 +59,14 @@ def nearest_filter(name: str) -> str:
     if not match:
         raise HeaderError(f"cannot read a wavelength from filter name {name!r}")
     wave = int(match.group(1))
-    return min(FILTERS, key=lambda f: abs(int(re.match(r"F(\d+)", f).group(1)) - wave))
+    return min(FILTERS, key=lambda f: abs(_filter_wavelength(f) - wave))
+
+
+def _filter_wavelength(name: str) -> int:
+    """The wavelength in nm a bundled filter's name carries (``"F606W"`` -> 606)."""
+    match = re.match(r"F(\d+)", name)
+    assert match is not None, name  # every name of FILTERS has one
+    return int(match.group(1))
 
 
 @dataclass(frozen=True)
@@ -268,19 +276,20 @@ def _image_geometry(primary: fits.Header, header: fits.Header, where: str
         raise HeaderError(f"{where}: NAXIS = {naxis}; needs a 2-D image")
     data_shape = tuple(keyword_number(header.get(k), k, where, integer=True, positive=True)
                        for k in ("NAXIS2", "NAXIS1"))
-    shape = tuple(keyword_number(_value(primary, header, f"SIZAXIS{i}", n), f"SIZAXIS{i}",
+    sizes = tuple(keyword_number(_value(primary, header, f"SIZAXIS{i}", n), f"SIZAXIS{i}",
                                  where, integer=True, positive=True)
                   for i, n in ((2, data_shape[0]), (1, data_shape[1])))
-    if data_shape[0] > shape[0] or data_shape[1] > shape[1]:
+    if data_shape[0] > sizes[0] or data_shape[1] > sizes[1]:
         raise HeaderError(f"{where}: NAXIS2 x NAXIS1 = {data_shape} exceeds SIZAXIS2 x"
-                          f" SIZAXIS1 = {shape} (overscan present, e.g. a _raw file);"
+                          f" SIZAXIS1 = {sizes} (overscan present, e.g. a _raw file);"
                           " needs a calibrated _flt/_flc image")
-    ltv = tuple(keyword_number(header.get(k, 0.0), k, where) for k in ("LTV1", "LTV2"))
+    offsets = tuple(keyword_number(header.get(k, 0.0), k, where) for k in ("LTV1", "LTV2"))
     try:
-        shape, ltv = check_image_geometry(shape, ltv)
+        shape, ltv = check_image_geometry(cast("tuple[int, int]", sizes),
+                                          cast("tuple[float, float]", offsets))
     except ValueError as exc:
         raise HeaderError(f"{where}: {exc}") from exc
-    return data_shape, shape, ltv
+    return cast("tuple[int, int]", data_shape), shape, ltv
 
 
 def _header_wcs(hdulist: fits.HDUList, ext, where: str = "") -> FitsWCS:

@@ -130,10 +130,10 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
     solution : Solution, mapping {chip: Solution} or ASDF path, optional
         Your own solution instead of the bundled one (see :mod:`wfc3gwcs.solutions`).
     bad_fit : {"raise", "warn"}
-        A fit worse than :data:`~wfc3gwcs.wcs.fit.MAX_FIT_RMS_PX` (0.5 px rms, overall or
+        A fit worse than :data:`~wfc3gwcs.pointing.fit.MAX_FIT_RMS_PX` (0.5 px rms, overall or
         on one chip) or a fitted scale more than
-        :data:`~wfc3gwcs.wcs.fit.MAX_SCALE_OFFSET` (1e-3) off nominal raises
-        :class:`~wfc3gwcs.wcs.fit.PointingFitError` (default) or only warns.
+        :data:`~wfc3gwcs.pointing.fit.MAX_SCALE_OFFSET` (1e-3) off nominal raises
+        :class:`~wfc3gwcs.pointing.fit.PointingFitError` (default) or only warns.
 
     Returns
     -------
@@ -203,14 +203,14 @@ class ExposureWCS:
     notes: list[str] = field(default_factory=list)
 
 
-def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False,
+def wcs_from_exposure(path_or_hdulist: PathOrHDUList | list | tuple, *, fix_scale: bool = False,
                       step: int = FIT_STEP,
                       reference: tuple[float, float] = REFERENCE_META,
                       filter: str | None = None, use_nearest_filter: bool = False,
                       pointing: Pointing | None = None, solution: SolutionLike = None,
                       bad_fit: str = "raise",
                       progress: bool | None = None, scheduler: Any = "sync",
-                      jobs: int | None = None):
+                      jobs: int | None = None):  # -> ExposureWCS, or BatchResult for many
     """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure (or of many).
 
     Given a list of files or a glob pattern (``"data/*_flc.fits"``) instead of one file,
@@ -225,7 +225,7 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
     unless ``pointing`` is given, in which case the fit is still computed for the report but
     ``pointing`` is used. Each WCS carries ``wcs.wfc3gwcs_meta["pointing_fit"]`` (the report
     as a dict) and ``wcs.wfc3gwcs_meta["header"]`` (what was read from its extension). The
-    fit is logged on the ``wfc3gwcs.wcs`` logger. ``solution`` (a Solution, a mapping
+    fit is logged on the ``wfc3gwcs.pointing.fit`` logger. ``solution`` (a Solution, a mapping
     ``{1: Solution, 2: Solution}``, or an ASDF file saved by :func:`wfc3gwcs.save`) replaces
     the bundled solution for both the fit and the WCSs; a solution for another filter or
     chip than the header's is refused with a message naming both.
@@ -233,8 +233,8 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False
     Every SCI extension the file holds is used; a truncated or damaged file, duplicated
     extensions or chips, a missing or unreadable WCS keyword, and a fit worse than 0.5 px
     rms (or a scale more than 1e-3 off nominal; ``bad_fit="warn"`` downgrades these two
-    to a :class:`~wfc3gwcs.wcs.fit.PointingFitWarning`) raise :class:`HeaderError` or
-    :class:`~wfc3gwcs.wcs.fit.PointingFitError` (see :func:`fit_exposure_pointing`).
+    to a :class:`~wfc3gwcs.pointing.fit.PointingFitWarning`) raise :class:`HeaderError` or
+    :class:`~wfc3gwcs.pointing.fit.PointingFitError` (see :func:`fit_exposure_pointing`).
     """
     from ..solutions import solutions_by_chip
     from .batch import is_many, run_batch

@@ -240,7 +240,7 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
     try:
         if exposure is None:
             exposure = wcs_from_exposure(hdulist, solution=solution, **kwargs)
-        approx_kw = {"tables": tables}
+        approx_kw: dict[str, Any] = {"tables": tables}
         if table_step is not None:
             approx_kw["table_step"] = table_step
         sci_exts = [exposure.chips[label].ext for label in exposure.wcs]
