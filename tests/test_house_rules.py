@@ -71,3 +71,54 @@ def test_the_length_check_finds_a_long_function(tmp_path, limit):
     source = tmp_path / "m.py"
     source.write_text("def f():\n" + "    x = 1\n" * limit)
     assert [length for _, _, length in _function_lengths(source)] == [limit + 1]
+
+
+# -- the rooms of the WCS, in import order: headers and pointing below wcs, writeback above.
+#: Modules of ``wfc3gwcs/wcs/`` that only re-export a module moved to another room.
+_REEXPORTS = {"checks", "fit", "pointing", "export", "lookup", "fits_reuse", "headerlet",
+              "identity", "update", "restore"}
+#: room -> the rooms it must not import (at any level: module, function or type-checking).
+_BELOW = {"headers": ("wcs", "pointing", "writeback"), "pointing": ("wcs", "headers", "writeback"),
+          "wcs": ("writeback",)}
+
+
+def _imported_rooms(path: Path) -> set[str]:
+    """The top-level subpackages of ``wfc3gwcs`` that the module at ``path`` imports."""
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    rooms = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                names = (node.module or "").split(".")
+                if names[0] == "wfc3gwcs" and len(names) > 1:
+                    rooms.add(names[1])
+            else:
+                base = list(parts[:-1])[:len(parts) - node.level]
+                target = base + (node.module.split(".") if node.module else [])
+                if target:
+                    rooms.add(target[0])
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                names = alias.name.split(".")
+                if names[0] == "wfc3gwcs" and len(names) > 1:
+                    rooms.add(names[1])
+    return rooms
+
+
+@pytest.mark.parametrize("room", sorted(_BELOW))
+def test_the_wcs_rooms_import_only_downwards(room):
+    found = []
+    for path in sorted((ROOT / room).rglob("*.py")):
+        if room == "wcs" and path.stem in _REEXPORTS:
+            continue
+        wrong = _imported_rooms(path) & set(_BELOW[room])
+        if wrong:
+            found.append(f"{path.relative_to(ROOT.parent)} imports {sorted(wrong)}")
+    assert not found, "\n".join(found)
+
+
+def test_the_reexport_modules_only_reexport():
+    for name in sorted(_REEXPORTS):
+        tree = ast.parse((ROOT / "wcs" / f"{name}.py").read_text())
+        kinds = {type(node).__name__ for node in tree.body}
+        assert kinds <= {"Expr", "ImportFrom", "Assign"}, (name, kinds)
