@@ -1,4 +1,4 @@
-"""Least-squares fit of a :class:`~wfc3gwcs.wcs.pointing.Pointing` to known sky positions.
+"""Least-squares fit of a :class:`~wfc3gwcs.pointing.pointing.Pointing` to known sky positions.
 
 Given meta-frame positions ``(X, Y)`` (paper convention) and their sky positions (from a
 header's own WCS, say) on one or both chips, solve the 4-parameter conformal map of the

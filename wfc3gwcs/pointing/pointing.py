@@ -2,7 +2,7 @@
 
 A :class:`Pointing` fixes the 4-parameter conformal map from the meta frame onto the
 tangent plane (reference point -> tangent point, orientation, scale) plus the exposure's
-velocity-aberration factor. It is a plain value object; :mod:`wfc3gwcs.wcs.fit` solves
+velocity-aberration factor. It is a plain value object; :mod:`wfc3gwcs.pointing.fit` solves
 for one from a header's own WCS.
 """
 

@@ -15,7 +15,7 @@ __all__ = ["exposure_demo", "exposure_demo_lines"]
 def exposure_demo(path: str | None = None, *, step: int = 32) -> dict:
     """Run header -> pointing fit -> gwcs WCS -> sky on an exposure (default the bundled one).
 
-    Returns a dict with the :class:`~wfc3gwcs.wcs.fit.PointingFit` (``"fit"``), the
+    Returns a dict with the :class:`~wfc3gwcs.pointing.fit.PointingFit` (``"fit"``), the
     :class:`~wfc3gwcs.wcs.fits.ExposureWCS` (``"exposure"``), the per-chip agreement with
     the header's own WCS over a grid every ``step`` px (``"agreement"``: label ->
     ``(rms_px, max_px, n)``), the worst APE 14 round trip pixel -> world -> pixel

@@ -1,6 +1,6 @@
 """The FITS approximation of a solution's chip, fitted once and moved to every pointing.
 
-The TAN-SIP + look-up-table approximation of :mod:`wfc3gwcs.wcs.lookup` describes the
+The TAN-SIP + look-up-table approximation of :mod:`wfc3gwcs.writeback.lookup` describes the
 distortion in pixel space, before ``CD``: for one solution, chip and image geometry it does
 not depend on where the exposure points. It is fitted once, for a fixed canonical pointing,
 and cached by the solution's content (:meth:`~wfc3gwcs.Solution.digest`, so an edited or
@@ -249,10 +249,10 @@ def reused_fits_wcs(wcs: WCS, *, solution: Solution | None = None, **kwargs
                     ) -> ChipFitsWCS:
     """Return the FITS WCS of a pipeline WCS from its solution's cached approximation.
 
-    The same result as :func:`wfc3gwcs.wcs.lookup.wcs_to_fits` (to
+    The same result as :func:`wfc3gwcs.writeback.lookup.wcs_to_fits` (to
     :data:`TRANSFER_TOLERANCE` pixels on a check grid, else it is that function's result),
     at the cost of one fit per solution, chip and image geometry in a process. The error
-    figures are the canonical fit's. Parameters as :func:`~wfc3gwcs.wcs.lookup.wcs_to_fits`.
+    figures are the canonical fit's. Parameters as :func:`~wfc3gwcs.writeback.lookup.wcs_to_fits`.
     """
     info, sol = wcs_record(wcs, solution)
     filter, chip = info["filter"], int(info["chip"])

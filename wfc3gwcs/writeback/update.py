@@ -2,12 +2,12 @@
 
 Each SCI extension's primary WCS becomes the pipeline WCS as a FITS WCS in the form stwcs
 and drizzlepac write themselves (``CDi_j``, forward TAN-SIP, ``CPDIS``/``WCSDVARR`` and
-``D2IMARR`` look-up tables, see :mod:`wfc3gwcs.wcs.lookup`), read by
+``D2IMARR`` look-up tables, see :mod:`wfc3gwcs.writeback.lookup`), read by
 ``astropy.wcs.WCS(header, hdulist)``, stwcs ``HSTWCS``, drizzlepac and DS9, with a new
 ``WCSNAME``, the approximation's measured error (``DPERR*``, pixels), ``ORIENTAT`` and the
 IDCTAB terms (``IDCSCALE``, ``OCX/OCY``) of the new WCS, and ``S_REGION`` updated where the
 source had one. The primary header names the new distortion model
-(:mod:`wfc3gwcs.wcs.identity`).
+(:mod:`wfc3gwcs.writeback.identity`).
 
 The previous WCS is kept whole, the way stwcs keeps it when a WCS with another
 distortion model is applied: the primary WCS (linear part, SIP, look-up tables) as a
@@ -218,11 +218,11 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
         The pipeline WCSs to write (e.g. after alignment); default
         ``wcs_from_exposure(src, solution=solution, **kwargs)``.
     table_step, tables
-        See :func:`wfc3gwcs.wcs.lookup.fits_approximation`.
+        See :func:`wfc3gwcs.writeback.lookup.fits_approximation`.
     reuse : bool
         Take each chip's SIP and look-up tables from the approximation fitted once per
         solution, chip and image geometry in this process and move it to the exposure's
-        pointing through ``CRVAL`` and ``CD`` (:mod:`wfc3gwcs.wcs.fits_reuse`; checked,
+        pointing through ``CRVAL`` and ``CD`` (:mod:`wfc3gwcs.writeback.fits_reuse`; checked,
         else fitted afresh). ``False``: fit every chip (slow: ~1.5 s a chip).
     **kwargs
         Passed to :func:`wcs_from_exposure` (``fix_scale``, ``filter``, ...).
