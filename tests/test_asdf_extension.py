@@ -18,6 +18,8 @@ from wfc3gwcs.testing.cases import model_cases, solution_cases, wcs_cases
 
 SCHEMA_NAMES = ("lithographic_table-1.1.0", "table_inverse-1.0.0", "polynomial_inverse-1.0.0",
                 "solution-1.1.0")
+#: The fast path's tags (a FusedChain, FastWCS and GridWCS wrapping their standard objects).
+FAST_PATH_NAMES = ("fused_chain-1.0.0", "fast_wcs-1.0.0", "grid_wcs-1.0.0")
 MANIFEST_SCHEMA = "asdf://asdf-format.org/core/schemas/extension_manifest-1.0.0"
 
 
@@ -95,7 +97,7 @@ def test_standard_pieces_keep_standard_tags(tmp_path):
         assert f"!transform/{standard.split('/')[1]}" in text, standard
 
 
-@pytest.mark.parametrize("name", SCHEMA_NAMES)
+@pytest.mark.parametrize("name", SCHEMA_NAMES + FAST_PATH_NAMES)
 def test_schema_is_valid_against_the_metaschema(name):
     uri = ext.SCHEMA_URI_PREFIX + name
     content = asdf.get_config().resource_manager[uri]
@@ -128,7 +130,7 @@ def test_manifest_is_valid_and_lists_every_schema():
     tags = {t["tag_uri"]: t["schema_uri"] for t in manifest["tags"]}
     legacy = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
     assert tags == {ext.TAG_URI_PREFIX + n: ext.SCHEMA_URI_PREFIX + n
-                    for n in SCHEMA_NAMES + legacy}  # legacy tags: listed to be refused
+                    for n in SCHEMA_NAMES + FAST_PATH_NAMES + legacy}  # legacy tags: listed to be refused
     bad = dict(manifest, tags=[{"schema_uri": "x"}])  # tag_uri is required
     with pytest.raises(asdf.exceptions.ValidationError):
         asdf.schema.validate(bad, schema=asdf.schema.load_schema(MANIFEST_SCHEMA))
@@ -153,7 +155,8 @@ def test_schema_example_validates_and_loads(tmp_path):
 
 def test_distortion_model_is_stored_as_its_composable_chain(tmp_path):
     """Whatever class distortion_model returns (a fused fast-path chain or a plain
-    CompoundModel), the file holds the standard compose tree and loads back as that class."""
+    CompoundModel), the file holds the standard compose tree (for a fused chain wrapped in
+    the ``fused_chain`` tag, which names the kernel) and loads back as that class."""
     from astropy.modeling import CompoundModel
 
     model = wfc3gwcs.distortion_model("F555W", 2)
@@ -163,6 +166,9 @@ def test_distortion_model_is_stored_as_its_composable_chain(tmp_path):
     path = wfc3gwcs.save(model, tmp_path / "m.asdf")
     with asdf.open(path, _force_raw_types=True) as af:
         node = af.tree["model"]
+        if node._tag == ext.TAG_URI_PREFIX + "fused_chain-1.0.0":
+            assert node["kind"] == "distortion"
+            node = node["chain"]
         assert node._tag.startswith("tag:stsci.edu:asdf/transform/compose-1.")
         assert node["name"] == "wfc3uvis_f555w_chip2"
         assert "inverse" not in node  # derived from the parts' inverses on reading
@@ -187,7 +193,8 @@ def test_only_chains_the_fast_path_reproduces_are_refused(tmp_path):
 
 def test_build_wcs_is_stored_as_a_plain_gwcs_wcs(tmp_path):
     """Whatever WCS class build_wcs returns, the file holds gwcs's own wcs tag (readable by
-    gwcs alone) and loads back as that class; a hand-built WCS stays a gwcs.WCS."""
+    gwcs alone; for a FastWCS wrapped in the ``fast_wcs`` tag) and loads back as that class;
+    a hand-built WCS stays a gwcs.WCS."""
     from gwcs import WCS
 
     from wfc3gwcs.examples import example_wcs
@@ -198,7 +205,10 @@ def test_build_wcs_is_stored_as_a_plain_gwcs_wcs(tmp_path):
     assert asdf.AsdfFile().extension_manager.handles_type(type(wcs))
     path = wfc3gwcs.save(wcs, tmp_path / "w.asdf")
     with asdf.open(path, _force_raw_types=True) as af:
-        assert af.tree["wcs"]._tag.startswith("tag:stsci.edu:gwcs/wcs-")
+        node = af.tree["wcs"]
+        if node._tag == ext.TAG_URI_PREFIX + "fast_wcs-1.0.0":
+            node = node["wcs"]
+        assert node._tag.startswith("tag:stsci.edu:gwcs/wcs-")
     loaded = wfc3gwcs.load(path)
     assert type(loaded) is type(wcs)
     assert loaded.pixel_shape == wcs.pixel_shape and loaded.name == wcs.name

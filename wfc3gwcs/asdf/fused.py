@@ -1,22 +1,27 @@
-"""Writing fast-path objects: the composable chain (and the plain WCS) is what is stored.
+"""The fast-path objects in ASDF: tags that bring them back on a plain ``asdf.open``.
 
-A ``FusedChain`` is an astropy ``CompoundModel`` that evaluates with a compiled kernel. ASDF
-stores its composable chain with the standard transform tags (``compose``, ``shift``,
-``polynomial``, ...) plus the package's look-up table and step inverses, so the file is
-the same as for the plain chain. This converter has no tag of its own: ``select_tag``
-returns None and ``to_yaml_tree`` hands asdf the plain ``CompoundModel``
-(:func:`~wfc3gwcs.fast.unfuse`), which asdf-astropy's compound converter writes.
+A ``FusedChain`` is an astropy ``CompoundModel`` that evaluates with a compiled kernel; a
+:class:`~wfc3gwcs.wcs.fastwcs.FastWCS` (:func:`wfc3gwcs.build_wcs`) and a
+:class:`~wfc3gwcs.resample.grid.GridWCS` (:func:`wfc3gwcs.output_grid`) are ``gwcs.WCS``
+objects evaluated by kernels. Each is written under a tag of its own that wraps the
+standard object it is made of:
 
-On reading, :func:`restore_fast_path` turns a chain with the layout of
-:mod:`wfc3gwcs.fast.layout` (recognised by its structure and types, whatever its name,
-wherever it sits in a tree) back into a ``FusedChain``, so a loaded model is again what
-``distortion_model`` returns and evaluates bit-identically to the saved one.
+* ``fused_chain-1.0.0``: ``{kind, chain}``, ``chain`` the composable ``CompoundModel``
+  (standard transform tags plus the package's look-up table and step inverses);
+* ``fast_wcs-1.0.0`` / ``grid_wcs-1.0.0``: ``{wcs, wfc3gwcs_meta}``, ``wcs`` the plain
+  ``gwcs.WCS`` of the same steps (gwcs's own tag), ``wfc3gwcs_meta`` the WCS's metadata
+  (optional).
 
-The same holds for :class:`~wfc3gwcs.wcs.fastwcs.FastWCS` (a ``gwcs.WCS`` evaluated by one
-kernel per direction): it is written as a plain ``gwcs.WCS`` (gwcs's own tag) and
-:func:`restore_fast_path_wcs` makes it a ``FastWCS`` again on reading when its pipeline is
-the one :func:`wfc3gwcs.build_wcs` makes; likewise a sky grid of
-:func:`wfc3gwcs.output_grid` (``GridWCS``).
+asdf converts the wrapped standard object first and hands it to the converter, which
+fuses it again (:func:`~wfc3gwcs.fast.fused.fuse`, same sub-models, so bit-identical
+values), wherever the node sits in a tree: ``asdf.open`` alone gives back the class that
+was saved. A reader without wfc3gwcs sees a tagged mapping whose ``chain`` / ``wcs`` is
+the ordinary astropy / gwcs object.
+
+Files written before these tags hold the plain chain and WCS; :func:`restore_fast_path`,
+:func:`restore_fast_path_tree` and :func:`restore_fast_path_wcs` (used by
+:func:`wfc3gwcs.load`) recognise them by their structure (:mod:`wfc3gwcs.fast.layout`,
+whatever their names) and fuse them too.
 """
 
 from __future__ import annotations
@@ -25,35 +30,48 @@ from typing import Any
 
 from asdf.extension import Converter
 
+from .uris import TAG_URI_PREFIX
+
 __all__ = [
+    "FAST_WCS_TAG",
+    "FUSED_CHAIN_TAG",
+    "GRID_WCS_TAG",
     "FastWCSConverter",
     "FusedChainConverter",
     "plain",
+    "plain_chain",
     "restore_fast_path",
     "restore_fast_path_tree",
     "restore_fast_path_wcs",
 ]
 
+#: Tag of a ``FusedChain``: its kind and composable chain.
+FUSED_CHAIN_TAG: str = f"{TAG_URI_PREFIX}fused_chain-1.0.0"
+#: Tag of a ``FastWCS``: its plain ``gwcs.WCS`` and metadata.
+FAST_WCS_TAG: str = f"{TAG_URI_PREFIX}fast_wcs-1.0.0"
+#: Tag of a ``GridWCS``: its plain ``gwcs.WCS`` and metadata.
+GRID_WCS_TAG: str = f"{TAG_URI_PREFIX}grid_wcs-1.0.0"
+
+_META = "wfc3gwcs_meta"
+
 
 class FusedChainConverter(Converter):
-    """Write a ``FusedChain`` as its plain ``CompoundModel`` (no tag of its own)."""
+    """Write a ``FusedChain`` as ``{kind, chain}`` (tag ``fused_chain-1.0.0``) and fuse the
+    chain again on reading."""
 
-    tags: tuple[str, ...] = ()
+    tags = (FUSED_CHAIN_TAG,)
     types = ("wfc3gwcs.fast.fused.FusedChain",)
 
-    def select_tag(self, obj, tags, ctx) -> None:
-        return None  # defer: to_yaml_tree returns an object another converter handles
+    def to_yaml_tree(self, obj, tag: str, ctx) -> dict[str, Any]:
+        from ..fast.fused import unfuse
 
-    def to_yaml_tree(self, obj, tag, ctx) -> Any:
-        from ..fast.fused import FusedChain, unfuse
+        # the chain keeps its inverse: a fused inverse is written under this tag too
+        return {"kind": obj.kind, "chain": unfuse(obj)}
 
-        plain_chain = unfuse(obj)
-        if isinstance(obj._user_inverse, FusedChain):
-            plain_chain.inverse = unfuse(obj._user_inverse)
-        return plain_chain
+    def from_yaml_tree(self, node: dict[str, Any], tag: str, ctx):
+        from ..fast.fused import fuse
 
-    def from_yaml_tree(self, node, tag, ctx):  # pragma: no cover - never has a tag
-        raise NotImplementedError("FusedChain has no tag of its own")
+        return fuse(node["kind"], node["chain"])
 
 
 def plain(model):
@@ -61,6 +79,19 @@ def plain(model):
     from ..fast.fused import FusedChain, unfuse
 
     return unfuse(model) if isinstance(model, FusedChain) else model
+
+
+def plain_chain(model):
+    """Return ``model`` with it and its inverse unfused (standard and step tags only), as a
+    solution document stores its chain."""
+    from ..fast.fused import FusedChain, unfuse
+
+    if not isinstance(model, FusedChain):
+        return model
+    chain = unfuse(model)
+    if isinstance(model._user_inverse, FusedChain):
+        chain.inverse = unfuse(model._user_inverse)
+    return chain
 
 
 def restore_fast_path(model):
@@ -111,24 +142,40 @@ def restore_fast_path_tree(model):
 
 
 class FastWCSConverter(Converter):
-    """Write a ``FastWCS`` or a ``GridWCS`` as the plain ``gwcs.WCS`` of the same steps
-    (gwcs's tag)."""
+    """Write a ``FastWCS`` or a ``GridWCS`` as ``{wcs, wfc3gwcs_meta}`` (tags
+    ``fast_wcs-1.0.0`` / ``grid_wcs-1.0.0``), ``wcs`` the plain ``gwcs.WCS`` of the same
+    steps, and make it that class again on reading."""
 
-    tags: tuple[str, ...] = ()
+    tags = (FAST_WCS_TAG, GRID_WCS_TAG)
     types = ("wfc3gwcs.wcs.fastwcs.FastWCS", "wfc3gwcs.resample.grid.GridWCS")
 
-    def select_tag(self, obj, tags, ctx) -> None:
-        return None
+    def select_tag(self, obj, tags, ctx) -> str:
+        return GRID_WCS_TAG if type(obj).__name__ == "GridWCS" else FAST_WCS_TAG
 
-    def to_yaml_tree(self, obj, tag, ctx) -> Any:
+    def to_yaml_tree(self, obj, tag: str, ctx) -> dict[str, Any]:
         from gwcs import WCS
+
+        from ._tree import plain_meta
 
         plain_wcs = WCS(list(obj.pipeline), name=obj.name)
         plain_wcs.pixel_shape = obj.pixel_shape
-        return plain_wcs
+        node: dict[str, Any] = {"wcs": plain_wcs}
+        meta = getattr(obj, _META, None)
+        if meta is not None:
+            node[_META] = plain_meta(meta)
+        return node
 
-    def from_yaml_tree(self, node, tag, ctx):  # pragma: no cover - never has a tag
-        raise NotImplementedError("FastWCS has no tag of its own")
+    def from_yaml_tree(self, node: dict[str, Any], tag: str, ctx):
+        if tag == GRID_WCS_TAG:
+            from ..resample.grid import GridWCS as cls
+        else:
+            from ..wcs.fastwcs import FastWCS as cls
+        wcs = node["wcs"]
+        fast = cls(list(wcs.pipeline), name=wcs.name)
+        fast.pixel_shape = wcs.pixel_shape
+        if node.get(_META) is not None:
+            setattr(fast, _META, node[_META])
+        return fast
 
 
 def restore_fast_path_wcs(wcs):

@@ -17,7 +17,7 @@ import numpy as np
 from asdf.extension import Converter
 
 from ._checks import check_finite_array, refuse_legacy, require_keys
-from .fused import plain
+from .fused import plain, plain_chain
 from .uris import TAG_URI_PREFIX
 
 __all__ = ["BIBCODE", "SolutionConverter", "find_table", "sample_points",
@@ -76,7 +76,7 @@ class SolutionConverter(Converter):
             "chip": int(obj.chip),
             "polynomial": {"a": [float(v) for v in obj.a], "b": [float(v) for v in obj.b]},
             "linear": {k: float(v) for k, v in dataclasses.asdict(obj.linear).items()},
-            "model": solution_model(obj),
+            "model": plain_chain(solution_model(obj)),  # standard and step tags only
             "provenance": {
                 "bibcode": BIBCODE,
                 "source_tables": {
