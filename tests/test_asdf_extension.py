@@ -130,7 +130,7 @@ def test_manifest_is_valid_and_lists_every_schema():
     tags = {t["tag_uri"]: t["schema_uri"] for t in manifest["tags"]}
     legacy = ("lithographic_table-1.0.0", "correction_inverse-1.0.0", "solution-1.0.0")
     assert tags == {ext.TAG_URI_PREFIX + n: ext.SCHEMA_URI_PREFIX + n
-                    for n in SCHEMA_NAMES + FAST_PATH_NAMES + legacy}  # legacy tags: listed to be refused
+                    for n in SCHEMA_NAMES + FAST_PATH_NAMES + legacy}  # legacy: to be refused
     bad = dict(manifest, tags=[{"schema_uri": "x"}])  # tag_uri is required
     with pytest.raises(asdf.exceptions.ValidationError):
         asdf.schema.validate(bad, schema=asdf.schema.load_schema(MANIFEST_SCHEMA))

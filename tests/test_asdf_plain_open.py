@@ -78,7 +78,7 @@ def test_plain_asdf_open_restores_the_class(name, nesting, tmp_path):
 
 @pytest.mark.parametrize("name", ["FastWCS", "GridWCS"])
 def test_plain_asdf_open_keeps_the_wcs_metadata(name, tmp_path):
-    cls, factory = OBJECTS[name]
+    _, factory = OBJECTS[name]
     obj = factory()
     asdf.AsdfFile({"meta": {"wcs": obj}}).write_to(tmp_path / "w.asdf")
     with asdf.open(tmp_path / "w.asdf") as af:

@@ -1,6 +1,6 @@
 """What the writers of an ASDF tree share: the key an object is saved under and metadata as
 plain YAML values. Used by :mod:`~wfc3gwcs.asdf.files` (``save``/``load``) and
-:mod:`~wfc3gwcs.asdf.portable`; imports neither (a leaf of ``wfc3gwcs.asdf``).
+:mod:`~wfc3gwcs.asdf.portable_write`; imports neither (a leaf of ``wfc3gwcs.asdf``).
 """
 
 from __future__ import annotations

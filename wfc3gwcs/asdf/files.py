@@ -87,7 +87,7 @@ def save(obj: Any, path: str | os.PathLike[str], *, overwrite: bool = False,
         behind.
     """
     if portable:
-        from .portable import portable_tree
+        from .portable_write import portable_tree
 
         tree = portable_tree(obj)
     else:
@@ -308,7 +308,8 @@ def load(path: str | os.PathLike[str]) -> Any:
             f" {keys or 'none'} (keys: {sorted(k for k in tree if k != 'asdf_library')})"
         )
     check_inverse_tables(tree[keys[0]], path)
-    from .portable import PORTABLE_KEY, portable_solution, restore_exact
+    from .portable_form import PORTABLE_KEY
+    from .portable_read import portable_solution, restore_exact
 
     obj = restore_exact(tree[keys[0]])  # a portable file's exact models (no-op otherwise)
     if keys[0] == "model" and PORTABLE_KEY in tree:  # a Solution written portably
