@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import wfc3gwcs
 import wfc3gwcs.asdf
 
 ASDF = Path(wfc3gwcs.asdf.__file__).parent
@@ -60,3 +61,22 @@ def test_the_facade_keeps_the_public_names():
                   if name in getattr(m, "__all__", ())]
         assert len(owners) == 1, name
         assert getattr(portable, name) is getattr(owners[0], name)
+
+
+def test_one_tree_walk_maps_every_kind_at_any_depth():
+    from astropy.modeling.models import Shift
+
+    from wfc3gwcs.asdf._tree import map_tree, nodes
+    from wfc3gwcs.testing.cases import small_wcs
+
+    solution = wfc3gwcs.bundled_solution("F606W", 1)
+    wcs = small_wcs()
+    tree = {"a": [Shift(1.0), {"b": (wcs, solution)}], "c": 3, "d": {"skip": [Shift(2.0)]}}
+    seen = []
+    out = map_tree(tree, solution=lambda s: ("S", s.chip), wcs=lambda w: "W",
+                   model=lambda m: m.offset.value, other=lambda o: seen.append(o) or o,
+                   mapping=lambda d: "D" if "skip" in d else None)
+    assert out == {"a": [1.0, {"b": ("W", ("S", 1))}], "c": 3, "d": "D"}
+    assert seen == [3]
+    assert [type(n).__name__ for n in nodes({"x": [1, (2,)]})] == [
+        "dict", "list", "int", "tuple", "int"]

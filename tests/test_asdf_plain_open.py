@@ -96,3 +96,40 @@ def test_load_round_trip_unchanged(name, tmp_path):
     _same(obj, loaded)
     if isinstance(obj, Solution):
         assert loaded == obj
+
+
+@pytest.mark.parametrize("nesting", list(NESTINGS))
+def test_restore_gives_back_a_portable_solution_read_with_plain_asdf(nesting, tmp_path):
+    """A portable file holds no wfc3gwcs tag, so plain ``asdf.open`` gives its standard
+    models; :func:`wfc3gwcs.asdf.restore` gives back the Solution, wherever the portable
+    tree sits."""
+    from wfc3gwcs.asdf import restore
+
+    solution = wfc3gwcs.bundled_solution("F606W", 1)
+    path = wfc3gwcs.save(solution, tmp_path / "p.asdf", portable=True)
+    with asdf.open(path, lazy_load=False, memmap=False) as af:
+        tree = dict(af.tree)
+    assert type(tree["model"]).__name__ == "CompoundModel"
+    assert b"wfc3gwcs.org" not in path.read_bytes().split(b"\n...\n")[0]
+    put, get = NESTINGS[nesting]
+    restored = get(restore(put(tree)))
+    assert type(restored["model"]) is Solution and restored["model"] == solution
+    assert restored["model"] == wfc3gwcs.load(path)
+
+
+def test_restore_gives_back_the_exact_portable_wcs(tmp_path):
+    from wfc3gwcs.asdf import restore
+
+    wcs = example_wcs("F606W", 2)
+    path = wfc3gwcs.save(wcs, tmp_path / "w.asdf", portable=True)
+    with asdf.open(path, lazy_load=False, memmap=False) as af:
+        plain = af.tree["wcs"]
+        assert type(plain).__name__ == "WCS"
+        restored = restore({"meta": [plain]})["meta"][0]
+    assert type(restored) is FastWCS
+    loaded = wfc3gwcs.load(path)
+    for u, v in zip(_outputs(restored), _outputs(loaded), strict=True):
+        assert np.array_equal(u, v, equal_nan=True)
+    forward = wcs(X, Y)
+    for u, v in zip(forward, restored(X, Y), strict=True):
+        assert np.array_equal(u, v)

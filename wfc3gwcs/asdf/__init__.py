@@ -17,8 +17,12 @@ Tags (``asdf://wfc3gwcs.org/wfc3gwcs/tags/<name>-<version>``), the released rout
 wfc3gwcs 0.1's tags (``lithographic_table-1.0.0``, ``correction_inverse-1.0.0``,
 ``solution-1.0.0``, the paper-as-printed form) are refused on reading.
 
-Every other piece keeps its standard tag; the fast path's ``FusedChain`` is stored as its
-composable chain and fused again on :func:`load` (see :mod:`wfc3gwcs.asdf.fused`).
+The fast path has tags that wrap the standard object it is made of (``fused_chain-1.0.0``:
+a ``FusedChain``; ``fast_wcs-1.0.0`` / ``grid_wcs-1.0.0``: a ``FastWCS`` / ``GridWCS``), so a
+plain ``asdf.open`` gives these classes back wherever they sit in a tree; every other
+piece keeps its standard tag. A portable file holds no wfc3gwcs tag: :func:`load`, or
+:func:`restore` for a tree read with ``asdf.open``, gives back its exact models and
+Solution (see :mod:`wfc3gwcs.asdf.fused`, :mod:`wfc3gwcs.asdf.restore_tree`).
 """
 
 from .extension import (
@@ -30,6 +34,7 @@ from .extension import (
     get_resource_mappings,
 )
 from .files import FileFormatError, load, save
+from .restore_tree import restore
 
 __all__ = [
     "EXTENSION_URI",
@@ -40,5 +45,6 @@ __all__ = [
     "get_extensions",
     "get_resource_mappings",
     "load",
+    "restore",
     "save",
 ]

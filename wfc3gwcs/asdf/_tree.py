@@ -1,15 +1,91 @@
-"""What the writers of an ASDF tree share: the key an object is saved under and metadata as
-plain YAML values. Used by :mod:`~wfc3gwcs.asdf.files` (``save``/``load``) and
-:mod:`~wfc3gwcs.asdf.portable_write`; imports neither (a leaf of ``wfc3gwcs.asdf``).
+"""What the writers and readers of an ASDF tree share: the one walk over a tree of
+"Solution | WCS | Model | dict | list" (:func:`map_tree`, :func:`nodes`), the key an object
+is saved under and metadata as plain YAML values. Used by :mod:`~wfc3gwcs.asdf.files`
+(``save``/``load``), :mod:`~wfc3gwcs.asdf.portable_write`,
+:mod:`~wfc3gwcs.asdf.portable_read` and :mod:`~wfc3gwcs.asdf.restore_tree`; imports none
+of them (a leaf of ``wfc3gwcs.asdf``: the package's classes are imported when called).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
 
-__all__ = ["key_for", "plain_meta"]
+__all__ = ["key_for", "map_tree", "nodes", "plain_meta"]
+
+_Map = Callable[[Any], Any]
+
+
+def _keep(obj: Any) -> Any:
+    return obj
+
+
+def map_tree(obj: Any, *, solution: _Map | None = None, wcs: _Map | None = None,
+             model: _Map | None = None, other: _Map = _keep,
+             mapping: Callable[[dict], Any] | None = None) -> Any:
+    """Return ``obj`` with each Solution, WCS and model in it replaced, at any depth.
+
+    Dicts are rebuilt as dicts (same keys), lists as lists and tuples as tuples, each
+    value mapped the same way; the first of these that matches a node applies.
+
+    Parameters
+    ----------
+    obj : Any
+        A tree: a :class:`~wfc3gwcs.solution.Solution`, a ``gwcs.WCS``, an astropy
+        model, or a dict / list / tuple of such trees (or anything else).
+    solution, wcs, model : callable, optional
+        Applied to each Solution, ``gwcs.WCS`` (any subclass) and astropy model; None:
+        the node is handed to ``other``.
+    other : callable
+        Applied to any other leaf (default: kept as is).
+    mapping : callable, optional
+        Called on each dict first; a result other than None replaces the dict (its values
+        are then not walked).
+
+    Returns
+    -------
+    Any
+        The mapped tree.
+    """
+    from astropy.modeling import Model
+    from gwcs import WCS
+
+    from ..solution import Solution
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, Solution):
+            return (solution or other)(node)
+        if isinstance(node, WCS):
+            return (wcs or other)(node)
+        if isinstance(node, Model):
+            return (model or other)(node)
+        if isinstance(node, dict):
+            if mapping is not None:
+                replaced = mapping(node)
+                if replaced is not None:
+                    return replaced
+            return {key: walk(value) for key, value in node.items()}
+        if isinstance(node, list):
+            return [walk(value) for value in node]
+        if isinstance(node, tuple):
+            return tuple(walk(value) for value in node)
+        return other(node)
+
+    return walk(obj)
+
+
+def nodes(obj: Any) -> Iterator[Any]:
+    """Yield ``obj`` and, at any depth, every value of its dicts and item of its lists and
+    tuples (pre-order; the containers themselves included)."""
+    yield obj
+    if isinstance(obj, dict):
+        for value in obj.values():
+            yield from nodes(value)
+    elif isinstance(obj, (list, tuple)):
+        for value in obj:
+            yield from nodes(value)
 
 
 def key_for(obj: Any) -> str:

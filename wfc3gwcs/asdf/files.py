@@ -37,7 +37,7 @@ from asdf.tagged import Tagged
 
 from .._atomic import atomic_write
 from ..errors import FileFormatError
-from ._tree import key_for, plain_meta
+from ._tree import key_for, nodes, plain_meta
 from .extension import TAG_URI_PREFIX
 
 __all__ = ["KEYS", "META_KEY", "FileFormatError", "load", "save", "wcs_metadata"]
@@ -138,17 +138,9 @@ def _put_metadata(obj: Any, meta: Any, path: Path) -> Any:
     return obj
 
 
-def _unknown_tags(node: Any, found: list[str]) -> list[str]:
-    """Collect the tags of nodes asdf left unconverted (no converter for that tag)."""
-    if isinstance(node, Tagged):
-        found.append(node._tag)
-    if isinstance(node, dict):
-        for value in node.values():
-            _unknown_tags(value, found)
-    elif isinstance(node, (list, tuple)):
-        for value in node:
-            _unknown_tags(value, found)
-    return found
+def _unknown_tags(tree: Any) -> list[str]:
+    """The tags of nodes asdf left unconverted (no converter for that tag)."""
+    return [node._tag for node in nodes(tree) if isinstance(node, Tagged)]
 
 
 def _unrecognised(caught: list[warnings.WarningMessage]) -> list[str]:
@@ -293,7 +285,7 @@ def load(path: str | os.PathLike[str]) -> Any:
         except (MemoryError, OverflowError) as exc:
             raise FileFormatError(f"{path}: a size in the file is impossibly large ({exc}):"
                                   " the file is corrupted") from exc
-    unknown = _unrecognised(caught) + _unknown_tags(tree, [])
+    unknown = _unrecognised(caught) + _unknown_tags(tree)
     if unknown:
         raise FileFormatError(f"{path}: {_explain_tag(unknown[0])}")
     for w in caught:
@@ -310,6 +302,7 @@ def load(path: str | os.PathLike[str]) -> Any:
     check_inverse_tables(tree[keys[0]], path)
     from .portable_form import PORTABLE_KEY
     from .portable_read import portable_solution, restore_exact
+    from .restore_tree import fast_path
 
     obj = restore_exact(tree[keys[0]])  # a portable file's exact models (no-op otherwise)
     if keys[0] == "model" and PORTABLE_KEY in tree:  # a Solution written portably
@@ -319,7 +312,7 @@ def load(path: str | os.PathLike[str]) -> Any:
             raise FileFormatError(f"{path}: {PORTABLE_KEY}: {exc}") from exc
         if solution is not None:
             return solution
-    return _put_metadata(_restore(obj), tree.get(META_KEY), path)
+    return _put_metadata(fast_path(obj), tree.get(META_KEY), path)
 
 
 def _conversion_error(path: Path, caught: list[warnings.WarningMessage],
@@ -333,27 +326,32 @@ def _conversion_error(path: Path, caught: list[warnings.WarningMessage],
 
 
 def _models_in(obj: Any):
-    """Yield every astropy model in ``obj`` (a model, WCS, mapping or list of them)."""
-    from astropy.modeling import CompoundModel, Model
+    """Yield every astropy model in ``obj`` (a model, WCS, mapping or list of them), the
+    members of compound models and their inverses included."""
+    from astropy.modeling import Model
     from gwcs import WCS
 
-    if isinstance(obj, WCS):
-        for step in obj.pipeline:
-            if step.transform is not None:
-                yield from _models_in(step.transform)
-    elif isinstance(obj, dict):
-        for value in obj.values():
-            yield from _models_in(value)
-    elif isinstance(obj, list):
-        for value in obj:
-            yield from _models_in(value)
-    elif isinstance(obj, Model):
-        yield obj
-        if isinstance(obj, CompoundModel):
-            yield from _models_in(obj.left)
-            yield from _models_in(obj.right)
-        if obj._user_inverse is not None:
-            yield from _models_in(obj._user_inverse)
+    for node in nodes(obj):
+        if isinstance(node, WCS):
+            for step in node.pipeline:
+                if step.transform is not None:
+                    yield from _members(step.transform)
+        elif isinstance(node, Model):
+            yield from _members(node)
+
+
+def _members(model: Any):
+    """Yield ``model``, the members of a compound model and their inverses, at any depth."""
+    from astropy.modeling import CompoundModel, Model
+
+    if not isinstance(model, Model):  # e.g. the mapping on the right of ``fix_inputs``
+        return
+    yield model
+    if isinstance(model, CompoundModel):
+        yield from _members(model.left)
+        yield from _members(model.right)
+    if model._user_inverse is not None:
+        yield from _members(model._user_inverse)
 
 
 def check_inverse_tables(obj: Any, path: str | os.PathLike[str] = "") -> None:
@@ -403,18 +401,3 @@ def check_inverse_tables(obj: Any, path: str | os.PathLike[str] = "") -> None:
             raise FileFormatError(
                 f"{where}: the inverse's polynomial is not the forward step's: the file is"
                 " inconsistent (an inverse must invert its own forward model)")
-
-
-def _restore(obj: Any) -> Any:
-    """Give chains of ``solution_model`` back their fused evaluation (see ``fused.py``)."""
-    from gwcs import WCS
-
-    from .fused import restore_fast_path_tree, restore_fast_path_wcs
-
-    if isinstance(obj, WCS):
-        return restore_fast_path_wcs(obj)
-    if isinstance(obj, dict):  # e.g. ``attach`` files: {"SCI,1": WCS, "SCI,2": WCS}
-        return {key: _restore(value) for key, value in obj.items()}
-    if isinstance(obj, list):
-        return [_restore(value) for value in obj]
-    return restore_fast_path_tree(obj)

@@ -20,6 +20,7 @@ from astropy.modeling.models import Identity, Mapping, Tabular2D
 from ..fast.layout import forward_layout, rebuild, stages
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import LithographicGrid, LithographicTable
+from ._tree import map_tree
 from .portable_form import MASK_RAISES, PORTABLE_KEY, axis_zones, compose
 
 __all__ = ["portable_solution", "restore_exact", "table_from_portable"]
@@ -149,18 +150,14 @@ class _Restorer:
         self.pending: dict[int, Model] = {}
 
     def restore(self, obj):
-        from gwcs import WCS
+        return map_tree(obj, wcs=self.wcs, model=self.model)
 
-        if isinstance(obj, WCS):
-            for step in obj.pipeline:
-                if step.transform is not None:
-                    step.transform = self.model(step.transform)
-            return obj
-        if isinstance(obj, dict):
-            return {k: self.restore(v) for k, v in obj.items()}
-        if isinstance(obj, list):
-            return [self.restore(v) for v in obj]
-        return self.model(obj)
+    def wcs(self, wcs):
+        """``wcs`` with its step transforms restored (in place)."""
+        for step in wcs.pipeline:
+            if step.transform is not None:
+                step.transform = self.model(step.transform)
+        return wcs
 
     def table_step(self, model) -> Model | None:
         """The exact step of a portable ``Identity(2) + T``, registered with its inverse."""

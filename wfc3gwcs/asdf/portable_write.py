@@ -58,7 +58,7 @@ from ..fast.layout import forward_layout, inverse_layout, rebuild, stages
 from ..fast.pieces import EDGE_SLACK
 from ..models.lithographic import X_LINES, LithographicGrid, LithographicTable
 from ..models.polynomial import fit_inverse_start
-from ._tree import key_for, plain_meta
+from ._tree import key_for, map_tree, plain_meta
 from .portable_form import FORMAT, MASK_NAN, MASK_RAISES, PORTABLE_KEY, axis_zones, compose
 
 __all__ = [
@@ -449,22 +449,19 @@ def make_portable(obj: Any) -> tuple[Any, list[dict[str, Any]]]:
 def _convert(obj, converter):
     from gwcs import WCS
 
-    from ..solution import Solution
-
-    if isinstance(obj, Solution):
+    def solution(obj):
         from ..distortion import solution_model
 
         return converter.convert(solution_model(obj))
-    if isinstance(obj, WCS):
+
+    def wcs(obj: WCS):
         return _portable_wcs(obj, converter)
-    if isinstance(obj, dict):
-        return {k: _convert(v, converter) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_convert(v, converter) for v in obj]
-    if isinstance(obj, Model):
-        return converter.convert(obj)
-    raise TypeError(f"cannot write a {type(obj).__name__} portably: expected a Solution, a"
-                    " gwcs.WCS, an astropy model or a mapping of them")
+
+    def other(obj):
+        raise TypeError(f"cannot write a {type(obj).__name__} portably: expected a Solution,"
+                        " a gwcs.WCS, an astropy model or a mapping of them")
+
+    return map_tree(obj, solution=solution, wcs=wcs, model=converter.convert, other=other)
 
 
 def solution_metadata(solution) -> dict[str, Any]:
