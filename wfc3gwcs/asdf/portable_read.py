@@ -38,7 +38,8 @@ def _zone_key(points) -> tuple:
 
 def table_from_portable(model) -> LithographicTable | None:
     """Return the exact :class:`~wfc3gwcs.models.LithographicTable` that
-    :func:`portable_table` (forward form, ``margin=0``) made ``model`` from, or None.
+    :func:`~wfc3gwcs.asdf.portable_write.portable_table` (forward form, ``margin=0``)
+    made ``model`` from, or None.
 
     Recognised by structure and numbers: the zone grids must be exactly those of the
     chip 1 or chip 2 grid of Sect. 3, every zone present once in each sum, an edge

@@ -25,7 +25,6 @@ chain of :mod:`wfc3gwcs.fast.layout` is rewritten as:
   below :data:`MAX_INVERSE_ERROR`); within it, where the table jumps, they may differ by
   up to the jump.
 
-
 The file's tree also holds :data:`~wfc3gwcs.asdf.portable_form.PORTABLE_KEY`: plain
 metadata (format, provenance, per-chain filter/chip, solution and table origin, the
 measured errors; for a WCS its pointing fit). Reading back is
