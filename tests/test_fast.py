@@ -11,8 +11,9 @@ from gwcs import WCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_model, example_wcs, full_chip_grid
 from wfc3gwcs.fast import FusedChain, fuse, kernels, unfuse
-from wfc3gwcs.fast.kernels import NEWTON_CURVATURE, THREAD_MIN
+from wfc3gwcs.fast.kernels import NEWTON_CURVATURE
 from wfc3gwcs.fast.pieces import polynomial_seed
+from wfc3gwcs.fast.threads import THREAD_MIN
 from wfc3gwcs.solution import bundled_solution
 from wfc3gwcs.wcs.fastwcs import FastWCS
 

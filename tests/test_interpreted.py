@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wfc3gwcs.fast import kernels
+from wfc3gwcs.fast import dispatch, kernels, threads
 from wfc3gwcs.fast.interpreted import module
 from wfc3gwcs.fast.pieces import EDGE_SLACK, ZONE_SLACK
 from wfc3gwcs.wcs import bundled_exposure_path, wcs_from_exposure
@@ -35,10 +35,13 @@ def _pixels(rng):
 
 def _both(kernel, head, inputs, tail, count=2):
     out = []
-    for mod, k in ((kernels, kernel), (module(), getattr(module(), kernel.__name__))):
+    twin = getattr(module(), kernel.__name__)
+    runs = (lambda outs: dispatch.run(kernel, head, inputs, outs, tail),
+            lambda outs: threads.execute(twin, head, inputs, outs, tail, family=module()))
+    for run in runs:
         outs = tuple(np.empty_like(inputs[0]) for _ in range(count))
         with np.errstate(all="ignore"):
-            bad = mod.run(k, head, inputs, outs, tail)
+            bad = run(outs)
         out.append((bad, outs))
     return out
 

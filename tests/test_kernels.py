@@ -9,7 +9,7 @@ from numba import njit
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_wcs
-from wfc3gwcs.fast import kernels
+from wfc3gwcs.fast import kernels, threads
 
 # the test functions below compile the kernels' helpers into their own: numba must see the
 # helpers' dispatchers (made when the first kernel loads or compiles, issue 26)
@@ -188,7 +188,7 @@ def test_points_left_to_the_per_point_kernel_all_come_back(monkeypatch):
     x = np.full_like(y, 23.5 - 0.5 + 675.0)  # astropy pixels, on the line x = 698.5
     X, Y = model(x, y)
     xi, yi = model.inverse(X, Y)
-    monkeypatch.setattr(kernels, "PENDING", kernels.CHUNK)
+    monkeypatch.setattr(threads, "PENDING", kernels.CHUNK)
     xj, yj = model.inverse(X, Y)
     np.testing.assert_array_equal(xi, xj)
     np.testing.assert_array_equal(yi, yj)
@@ -230,7 +230,7 @@ def _pending_and_outputs(w, x, y):
             kernels.INVERSE_SKY, ra, dec)
     tail = (np.nan, tol, max_iter, ZONE_SLACK, EDGE_SLACK)
     out_x, out_y = np.empty_like(ra), np.empty_like(dec)
-    pending = np.empty(kernels.PENDING, dtype=np.int64)
+    pending = np.empty(threads.PENDING, dtype=np.int64)
     kernels._ready(kernels.inverse)
     kernels._ready(kernels.inverse_points)
     start, left = 0, []

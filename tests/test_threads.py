@@ -7,7 +7,7 @@ import numpy as np
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_wcs
-from wfc3gwcs.fast.kernels import THREAD_MIN
+from wfc3gwcs.fast.threads import THREAD_MIN
 
 
 def test_concurrent_calls_from_python_threads_give_the_serial_results(rng):

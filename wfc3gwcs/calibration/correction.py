@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..fast import kernels
+from ..fast import dispatch, kernels
 from ..fast.kernels import NO_BOX, NO_S, NO_T
 from ..fast.pieces import chain_jacobian, polynomial_params, readonly, table_values
 from ..models.linear import chip2_to_chip1
@@ -70,7 +70,7 @@ class Correction:
         x, y, shape = flat_pair(x, y)
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         tx, ty = self._tables
-        kernels.run(kernels.forward,
+        dispatch.run(kernels.forward,
                     (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, NO_T,
                      NO_S, NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,))
         return out_x.reshape(shape), out_y.reshape(shape)

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 from astropy.modeling import CompoundModel
 
-from . import kernels
-from .kernels import NO_BOX, NO_S, NO_T
+from . import dispatch, kernels
 from .layout import forward_layout, inverse_layout, rebuild
+from .modes import NO_BOX, NO_S, NO_T
 from .pieces import (
     EDGE_SLACK,
     ZONE_SLACK,
@@ -248,7 +248,7 @@ class FusedChain(CompoundModel):
     def _run_forward(self, x, y, fill):
         g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
-        bad = kernels.run(kernels.forward,
+        bad = dispatch.run(kernels.forward,
                           (self.forward_params(), g, tx, ty, use_table, NO_T, NO_S, NO_BOX,
                            0), (x, y), (out_x, out_y), (fill,))
         return out_x, out_y, bad
@@ -257,7 +257,7 @@ class FusedChain(CompoundModel):
         q, p, tol, max_iter = self.inverse_params()
         g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
-        bad = kernels.run(kernels.inverse,
+        bad = dispatch.run(kernels.inverse,
                           (q, p, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                            0),
                           (X, Y), (out_x, out_y),

@@ -33,7 +33,8 @@ _LOCK = threading.Lock()
 
 def _njit(*args: Any, **options: Any) -> Any:
     """numba's ``njit`` for the interpreter: the function itself, marked as having no
-    compiler (``kernels.run`` and ``kernels._ready`` then leave it as it is)."""
+    compiler (:func:`wfc3gwcs.fast.dispatch.run` and ``kernels._ready`` then leave it as
+    it is)."""
     def mark(func: Callable) -> Callable:
         func._can_compile = False  # type: ignore[attr-defined]
         func.signatures = ()  # type: ignore[attr-defined]

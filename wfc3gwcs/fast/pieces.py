@@ -14,8 +14,9 @@ from astropy.modeling.models import Polynomial2D
 
 from .._masks import split_points
 from ..conventions import POLY_CENTRE, POLY_NORM
-from . import kernels
-from .kernels import NO_BOX, NO_S, NO_T
+from . import dispatch, kernels
+from .grid import table_curvature, unbounded_grid
+from .modes import FORWARD_DELTA, NO_BOX, NO_S, NO_T
 
 __all__ = [
     "EDGE_SLACK",
@@ -58,7 +59,7 @@ def readonly(a) -> np.ndarray:
 
 _EMPTY_TABLE = readonly(np.zeros((1, 1)))
 #: A grid without zones and without edges: the chip check of the kernels always passes.
-_UNBOUNDED = kernels.unbounded_grid()
+_UNBOUNDED = unbounded_grid()
 
 #: Kernel forms of tables (:func:`table_arrays`), by the identity of the table's arrays.
 _TABLES: dict[tuple[int, int, int], tuple] = {}
@@ -71,7 +72,7 @@ def table_arrays(table) -> tuple:
 
     ``reach`` (pixels) is how far from a point the table inverse looks for zones (1.5 x
     the largest correction, the table's own reach with a margin), ``curvature`` the bound
-    of :func:`~wfc3gwcs.fast.kernels.table_curvature`. Computed once per table: the
+    of :func:`~wfc3gwcs.fast.grid.table_curvature`. Computed once per table: the
     table's arrays are read-only and replaced (not edited) when it changes, so they are
     cached by identity (and recomputed for a writeable array).
     """
@@ -84,7 +85,7 @@ def table_arrays(table) -> tuple:
     tx_r, ty_r = readonly(tx), readonly(ty)
     use = bool(tx_r.any() or ty_r.any())
     reach = 1.5 * float(max(np.abs(tx_r).max(), np.abs(ty_r).max())) + 1e-9
-    out = (g, tx_r, ty_r, use, reach, kernels.table_curvature(g, tx_r, ty_r))
+    out = (g, tx_r, ty_r, use, reach, table_curvature(g, tx_r, ty_r))
     if not (tx.flags.writeable or ty.flags.writeable):
         if len(_TABLES) >= _TABLES_MAX:
             _TABLES.pop(next(iter(_TABLES)))
@@ -244,9 +245,9 @@ def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
     (x, y), shape = _flat(x, y)
     out_x, out_y = np.empty_like(x), np.empty_like(y)
     tx, ty = readonly(table_x), readonly(table_y)
-    kernels.run(kernels.forward,
+    dispatch.run(kernels.forward,
                 (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
-                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
+                 FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
     return out_x.reshape(shape), out_y.reshape(shape)
 
 
@@ -256,7 +257,7 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     (u, v), shape = _flat(u, v)
     out_x, out_y = np.empty_like(u), np.empty_like(v)
     g, tx, ty, use_table, reach, curv = table_arrays(table)
-    kernels.run(kernels.inverse,
+    dispatch.run(kernels.inverse,
                 (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                  0),
                 (u, v), (out_x, out_y),
@@ -272,7 +273,7 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     (xc, yc), shape = _flat(xc, yc)
     p = polynomial_params(parts)
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
-    kernels.run(kernels.inverse,
+    dispatch.run(kernels.inverse,
                 (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
                  0.0, NO_T, NO_S, NO_BOX, 0),
                 (xc, yc), (out_x, out_y),
@@ -294,7 +295,7 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     (the chain's input convention), and the count of points off the grid (NaN there)."""
     (x, y), shape = _flat(x, y)
     jac = tuple(np.empty_like(x) for _ in range(4))
-    bad = kernels.run(kernels.jacobian,
+    bad = dispatch.run(kernels.jacobian,
                       (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
                       (x, y), jac, (np.nan,))
     return tuple(j.reshape(shape) for j in jac), bad

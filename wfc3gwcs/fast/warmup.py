@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from . import kernels
+from . import interpreted, kernels, threads
 
 __all__ = ["ENV", "INTERPRET_BUDGET", "INTERPRET_MAX", "background_compile", "first_call",
            "warm_up"]
@@ -168,23 +168,22 @@ def load_cached(kernel) -> bool:
 
 def _interpreted(kernel) -> Callable[[tuple, tuple, tuple, tuple], int]:
     """``run(head, inputs, outputs, tail)`` of ``kernel``'s interpreted twin."""
-    from .interpreted import module
-
-    mod = module()
+    mod = interpreted.module()
     twin = getattr(mod, kernel.py_func.__name__)  # the function itself, uncompiled
 
     def run(head: tuple, inputs: tuple, outputs: tuple, tail: tuple) -> int:
         t0 = time.perf_counter()
         try:
             with np.errstate(all="ignore"):
-                return mod.run(twin, head, inputs, outputs, tail)
+                return threads.execute(twin, head, inputs, outputs, tail, family=mod)
         except Exception as err:
             # Python raises where compiled code gives NaN (math.sqrt(-1.0), int(nan)...):
             # the compiled kernel, compiled here and now, computes the whole call again
             log.debug("interpreted %s raised %r; compiling it", kernel.py_func.__name__,
                       err)
             kernels._ready(kernel)
-            return kernels.run(kernel, head, inputs, outputs, tail)
+            return threads.execute(kernels.compiled(kernel), head, inputs, outputs, tail,
+                                   family=kernels, ready=ensure)
         finally:
             _SPENT[0] += time.perf_counter() - t0
 

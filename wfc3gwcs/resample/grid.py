@@ -30,7 +30,7 @@ from astropy.modeling.models import (
     Shift,
 )
 
-from ..fast import kernels
+from ..fast import dispatch, kernels
 from ..fast.layout import stages
 from ..fast.pieces import shaped_pair
 from ..wcs.fastwcs import FastLaneWCS, _points
@@ -118,7 +118,7 @@ class GridWCS(FastLaneWCS):
         x, y, shape, mask = _points(args)
         t, s, _ = plan.vectors()
         out_a, out_d = np.empty_like(x), np.empty_like(y)
-        kernels.run(kernels.tan_forward, (t, s), (x, y), (out_a, out_d), ())
+        dispatch.run(kernels.tan_forward, (t, s), (x, y), (out_a, out_d), ())
         return shaped_pair(out_a, out_d, shape, mask)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
@@ -128,7 +128,7 @@ class GridWCS(FastLaneWCS):
         a, d, shape, mask = _points(args)
         _, s, tinv = plan.vectors()
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        kernels.run(kernels.tan_inverse, (tinv, s), (a, d), (out_x, out_y), ())
+        dispatch.run(kernels.tan_inverse, (tinv, s), (a, d), (out_x, out_y), ())
         return shaped_pair(out_x, out_y, shape, mask)
 
     # -- the same grid in other forms ----------------------------------------------

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fast import kernels
+from ..fast import dispatch, kernels, threads
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK
 from ..wcs.fastwcs import FastWCS
 from .homography import homography, plane_of_astropy, plane_of_vectors
@@ -203,7 +203,7 @@ class _ToPlane(_Mapper):
         if n < SMALL:
             rows = _Rows(i0, i1, j1 - j0)
             k = rows.at(j0, j1)
-            kernels.run(kernels.forward, self._head(), (rows.x[:k], rows.y[:k]),
+            dispatch.run(kernels.forward, self._head(), (rows.x[:k], rows.y[:k]),
                         (rows.a[:k], rows.b[:k]), (math.nan,))
             _put(out, 0, j1 - j0, i1 - i0, rows, k)
             return
@@ -261,10 +261,10 @@ class _ToChip(_Mapper):
         for r0 in range(j0, j1, per):
             r1 = min(r0 + per, j1)
             k = rows.at(r0, r1)
-            kernels.run(kernels.forward, (p, g, tx, ty, use_table, self.h, self.s, self.box,
+            dispatch.run(kernels.forward, (p, g, tx, ty, use_table, self.h, self.s, self.box,
                                           self.mode),
                         (rows.x[:k], rows.y[:k]), (mx[:k], my[:k]), (math.nan,))
-            kernels.run(kernels.inverse, self.inv_head, (mx[:k], my[:k]),
+            dispatch.run(kernels.inverse, self.inv_head, (mx[:k], my[:k]),
                         (rows.a[:k], rows.b[:k]), self.inv_tail)
             _put(out, r0 - j0, r1 - j0, i1 - i0, rows, k)
 
@@ -303,12 +303,12 @@ def _put(out: np.ndarray, a: int, b: int, width: int, rows: _Rows, k: int) -> No
 
 def _bands(band, j0: int, j1: int) -> None:
     """``band(b0, b1)`` over ``j0:j1`` split into one band per worker thread."""
-    parts = max(1, min(kernels._WORKERS, j1 - j0))
+    parts = max(1, min(threads._WORKERS, j1 - j0))
     bounds = np.linspace(j0, j1, parts + 1).astype(int)
     if parts == 1:
         band(j0, j1)
         return
-    futures = [kernels._pool().submit(band, int(a), int(b))
+    futures = [threads._pool().submit(band, int(a), int(b))
                for a, b in itertools.pairwise(bounds)]
     for f in futures:
         f.result()

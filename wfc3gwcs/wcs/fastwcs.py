@@ -28,7 +28,7 @@ from astropy.modeling.models import (
 from astropy.modeling.rotations import RotateNative2Celestial
 from gwcs import WCS
 
-from ..fast import kernels
+from ..fast import dispatch, kernels
 from ..fast.fused import (
     FusedChain,
     ParameterValues,
@@ -36,8 +36,8 @@ from ..fast.fused import (
     is_dask,
     lazy_pair,
 )
-from ..fast.kernels import NO_BOX
 from ..fast.layout import stages
+from ..fast.modes import FORWARD_SKY, INVERSE_SKY, NO_BOX, USE_BOX
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_points, shaped_pair
 from .frames import FRAME_NAMES
 
@@ -360,11 +360,11 @@ class FastWCS(FastLaneWCS):
         p, t, s = plan.forward()
         g, tx, ty, use_table = plan.dist.table_arrays()[:4]
         box, use_box = self._box(with_bounding_box)
-        mode = kernels.FORWARD_SKY | (kernels.USE_BOX if use_box else 0)
+        mode = FORWARD_SKY | (USE_BOX if use_box else 0)
         # as gwcs: ``fill_value`` only outside the bounding box; off the chip NaN
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
-        kernels.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
+        dispatch.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
                     (out_a, out_d), (fill,))
         return shaped_pair(out_a, out_d, shape, mask)
 
@@ -381,9 +381,9 @@ class FastWCS(FastLaneWCS):
             # the image mask of the step's inverse: preimages off the image are NaN, as in
             # gwcs's own evaluation (with a bounding box, the two boxes' intersection)
             box, use_box = plan.masked(box), True
-        mode = kernels.INVERSE_SKY | (kernels.USE_BOX if use_box else 0)
+        mode = INVERSE_SKY | (USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
-        kernels.run(kernels.inverse,
+        dispatch.run(kernels.inverse,
                     (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
                     (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return shaped_pair(out_x, out_y, shape, mask)
