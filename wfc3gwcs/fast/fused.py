@@ -22,7 +22,7 @@ import numpy as np
 from astropy.modeling import CompoundModel
 
 from . import dispatch, kernels
-from .layout import forward_layout, inverse_layout, rebuild
+from .layout import CHAIN, N_PARAMS, SLOTS, forward_layout, forward_vector, inverse_layout, rebuild
 from .modes import NO_BOX, NO_S, NO_T
 from .pieces import (
     EDGE_SLACK,
@@ -42,7 +42,29 @@ KINDS: tuple[str, ...] = ("distortion", "distortion_inverse")
 
 _CALL_KWARGS = {"with_bounding_box", "fill_value"}
 
-_IDENTITY = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+#: The values of an affine stage doing nothing (the chip map of chip 1).
+_IDENTITY = np.asarray(next(s for s in CHAIN if s.name == "chip_affine").absent)
+
+
+def _width(slot: str) -> int:
+    return SLOTS[slot].stop - SLOTS[slot].start
+
+
+def _inverse_chain_vectors(layout, own: np.ndarray,
+                           poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(p, affines)`` of an inverse chain: the forward vector of the chain it inverts
+    with its affine stages doing nothing, and those maps, already inverted, the meta
+    frame's first (``q[:12]`` of :func:`~wfc3gwcs.fast.pieces.inverse_vector`). ``own``
+    holds the values of the chain's affine maps then of its ``from_paper`` shifts,
+    ``poly`` those of its polynomial's leaves (:class:`~wfc3gwcs.fast.layout.InverseLayout`,
+    :data:`~wfc3gwcs.fast.layout.SLOTS`)."""
+    n_meta = _width("meta_affine")
+    n_chip = _width("chip_affine") if layout.chip_affine is not None else 0
+    chip = own[n_meta:n_meta + n_chip] if n_chip else _IDENTITY
+    shifts = own[n_meta + n_chip:n_meta + n_chip + _width("to_paper")]
+    runs = {"to_paper": -shifts, "polynomial": poly}  # the affine stages: identity
+    p = np.concatenate([runs.get(s.name, _IDENTITY) for s in CHAIN if s.slots])
+    return p, np.concatenate([own[:n_meta], chip])
 
 
 def _parameter_objects(leaves) -> list:
@@ -153,10 +175,10 @@ class FusedChain(CompoundModel):
         if self._values is None:
             self._values = ParameterValues(_parameter_objects(self.layout.leaves))
         v = self._values()
-        if self.layout.chip_affine is None:  # chip 1: identity in place of chip2_to_chip1
+        if v.size != N_PARAMS:  # a stage left out (chip 1: no chip2_to_chip1)
             key = self._q_cache
             if key is None or key[0] is not v:
-                full = np.concatenate([v[:26], _IDENTITY, v[26:]])
+                full = forward_vector(self.layout, v)
                 full.flags.writeable = False
                 self._q_cache = key = (v, full)
             return key[1]
@@ -204,11 +226,8 @@ class FusedChain(CompoundModel):
         own, poly = self._values[0](), self._values[1]()
         cached = self._q_cache
         if cached is None or cached[0] is not own or cached[1] is not poly:
-            has_chip = self.layout.chip_affine is not None
-            shifts = own[12:14] if has_chip else own[6:8]
-            p = np.concatenate([-shifts, poly, _IDENTITY, _IDENTITY])
-            q = inverse_vector(p, np.concatenate([own[:6],
-                                                  own[6:12] if has_chip else _IDENTITY]))
+            p, affines = _inverse_chain_vectors(self.layout, own, poly)
+            q = inverse_vector(p, affines)
             cached = (own, poly, q, p)
             self._q_cache = cached
         return cached[2], cached[3]
@@ -222,12 +241,7 @@ class FusedChain(CompoundModel):
         cached = getattr(self, "_derived", None)
         if cached is not None and cached[0] is p:
             return cached[1]
-        lay = self.layout
-        parts = [lay.meta_affine.inverse]
-        if lay.chip_affine is not None:
-            parts.append(lay.chip_affine.inverse)
-        parts += [lay.polynomial_step.inverse, lay.table_step.inverse,
-                  (lay.to_paper[0] & lay.to_paper[1]).inverse]
+        parts = [step.inverse for step in reversed(self.layout.steps)]
         plain = parts[0]
         for part in parts[1:]:
             plain = plain | part

@@ -29,20 +29,14 @@ branches (the polynomial and its inverse, the affine maps, the TAN (de)projectio
 the tangent point) runs in passes the compiler vectorises; the table and the few points
 that need more (lines, far from the tangent point, off the chip) run point by point.
 
-Parameter vector ``p`` of the forward chain (pixels):
-
-====== ==========================================================================
-index  meaning
-====== ==========================================================================
-0, 1   to_paper shifts (x, y): astropy -> paper convention (+0.5)
-2, 3   polynomial centre shifts (-2048, -1025)
-4, 5   polynomial normalisation scales (1/2048, 1/1025)
-6-15   poly_x ``Polynomial2D`` parameters in astropy order c0_0 c1_0 c2_0 c3_0 c0_1
-       c0_2 c0_3 c1_1 c1_2 c2_1
-16-25  poly_y, same order
-26-31  first affine (chip2_to_chip1, identity for chip 1): m00 m01 m10 m11 t0 t1
-32-37  second affine (to_meta): m00 m01 m10 m11 t0 t1
-====== ==========================================================================
+Parameter vector ``p`` of the forward chain (pixels): the runs of
+:data:`wfc3gwcs.fast.layout.SLOTS`, declared with the chain's stages in
+:data:`wfc3gwcs.fast.layout.CHAIN` -- the to_paper shifts (0, 1), the polynomial's centre
+shifts (2, 3) and scales (4, 5), its ``Polynomial2D`` parameters in astropy order (6-15,
+16-25), the chip[2] -> chip[1] affine map (26-31, identity for chip 1) and the meta one
+(32-37), each ``m00 m01 m10 m11 t0 t1``. The kernels index ``p`` by these offsets written
+as numbers (compiled code reads no declaration); ``tests/test_layout.py`` holds them to
+the declaration.
 
 ``q`` (inverse): the inverse of the second affine, then of the first (12 values), then
 the seed of the polynomial inverse (:data:`N_SEED` values per axis, :func:`_seed_poly`).
@@ -99,6 +93,7 @@ __all__ = [
     "unbounded_grid",
 ]
 
+#: Values in ``p`` (:data:`wfc3gwcs.fast.layout.N_PARAMS`, held to it by a test).
 N_PARAMS = 38
 
 #: Degree of the seed of the branch-free polynomial inverse: a polynomial in the

@@ -16,6 +16,7 @@ from .._masks import split_points
 from ..conventions import POLY_CENTRE, POLY_NORM
 from . import dispatch, kernels
 from .grid import table_curvature, unbounded_grid
+from .layout import SLOTS
 from .modes import FORWARD_DELTA, NO_BOX, NO_S, NO_T
 
 __all__ = [
@@ -95,7 +96,7 @@ def table_arrays(table) -> tuple:
 
 def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY_AFFINE,
                    affine2=IDENTITY_AFFINE) -> np.ndarray:
-    """Return a forward parameter vector ``p`` (layout in :mod:`wfc3gwcs.fast.kernels`).
+    """Return a forward parameter vector ``p`` (:data:`wfc3gwcs.fast.layout.SLOTS`).
 
     ``poly_x``/``poly_y`` are ``Polynomial2D(3)`` parameter vectors (astropy order, 10
     values; default zero); the normalisation is the solution's (2048, 1025).
@@ -114,7 +115,7 @@ def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarr
     seed of the polynomial inverse (:func:`polynomial_seed`)."""
     if affines is None:
         out = []
-        for o in (32, 26):
+        for o in (SLOTS["meta_affine"].start, SLOTS["chip_affine"].start):
             m = np.array([[p[o], p[o + 1]], [p[o + 2], p[o + 3]]])
             minv = np.linalg.inv(m)
             t = -minv @ np.array([p[o + 4], p[o + 5]])
@@ -129,6 +130,8 @@ def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarr
 SEED_REACH: float = 1.05
 
 _SEEDS: dict[bytes, np.ndarray] = {}
+#: The polynomial's runs of ``p``: its centre shifts, scales and coefficients.
+_POLYNOMIAL = slice(SLOTS["poly_centre"].start, SLOTS["poly_y"].stop)
 _CUBIC = Polynomial2D(3)  # evaluates p's polynomials (astropy order) for the seed
 
 
@@ -143,17 +146,19 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
     point's Newton step after it."""
     from ..models.polynomial import fit_inverse_start
 
-    key = np.asarray(p[2:26], dtype=float).tobytes()
+    key = np.asarray(p[_POLYNOMIAL], dtype=float).tobytes()
     hit = _SEEDS.get(key)
     if hit is not None:
         return hit
     seed = np.zeros(2 * kernels.N_SEED)
-    if np.all(np.isfinite(p[2:26])) and p[4] != 0.0 and p[5] != 0.0:
+    (cx, cy), (kx, ky) = p[SLOTS["poly_centre"]], p[SLOTS["poly_scale"]]
+    poly_x, poly_y = p[SLOTS["poly_x"]], p[SLOTS["poly_y"]]
+    if np.all(np.isfinite(p[_POLYNOMIAL])) and kx != 0.0 and ky != 0.0:
         def displacement(u, v):  # astropy's Polynomial2D, as in the composable chain
-            s, t = (u + p[2]) * p[4], (v + p[3]) * p[5]
-            return _CUBIC.evaluate(s, t, *p[6:16]), _CUBIC.evaluate(s, t, *p[16:26])
+            s, t = (u + cx) * kx, (v + cy) * ky
+            return _CUBIC.evaluate(s, t, *poly_x), _CUBIC.evaluate(s, t, *poly_y)
 
-        centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
+        centre, norm = (-cx, -cy), (1.0 / kx, 1.0 / ky)
         domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
                        for c, n in zip(centre, norm, strict=True))
         d = kernels.SEED_DEGREE

@@ -36,7 +36,7 @@ from ..fast.fused import (
     is_dask,
     lazy_pair,
 )
-from ..fast.layout import stages
+from ..fast.layout import SLOTS, stages
 from ..fast.modes import FORWARD_SKY, INVERSE_SKY, NO_BOX, USE_BOX
 from ..fast.pieces import EDGE_SLACK, ZONE_SLACK, flat_points, shaped_pair
 from .frames import FRAME_NAMES
@@ -161,8 +161,9 @@ class _Plan:
         cached = self._p_cache
         if cached is None or cached[0] is not p or cached[1] is not ltv:
             q = p.copy()
-            q[0] += ltv[0]
-            q[1] += ltv[1]
+            o = SLOTS["to_paper"].start  # the image section's offset: to_paper's shifts
+            q[o] += ltv[0]
+            q[o + 1] += ltv[1]
             cached = (p, ltv, q)
             self._p_cache = cached
         return cached[2]
