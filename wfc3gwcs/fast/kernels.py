@@ -1015,24 +1015,26 @@ def _reject_box(p, x_lo, x_hi, y_lo, y_hi, grow):
     return True, bx0 - 1.0, bx1 + 1.0, by0 - 1.0, by1 + 1.0
 
 
+# How _inverse works, per chunk of CHUNK points: branch-free passes (vectorised by the
+# compiler) for the sky near the tangent point, the affine maps and the polynomial
+# inverse; the table inverse point by point in the cell of the table-corrected position;
+# a branch-free output pass. The few points that need more (far from the tangent point,
+# the iterative polynomial path, within reach of a line their zone does not own, a
+# preimage outside the starting cell) are left to _inverse_points: their indices go into
+# ``pending``, their outputs are not written.
+
 def _inverse(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode, a_in, b_in, out_x,
              out_y, fill, tol, max_iter, zone_slack, edge_slack, pending, start):
     """Meta (paper) or, with INVERSE_SKY, (ra, dec) deg -> detector (astropy pixels).
 
     Points with no preimage on the chip (non-finite, off the detector, not converged) or,
-    with USE_BOX, outside ``box`` get ``fill``; returns their count. Per chunk of CHUNK
-    points: branch-free passes (vectorised by the compiler) for the sky near the tangent
-    point, the affine maps and the polynomial inverse; the table inverse point by point in
-    the cell of the table-corrected position; a branch-free output pass. The few points
-    that need more (far from the tangent point, the iterative polynomial path, within
-    reach of a line their zone does not own, a preimage outside the starting cell) are
-    left to :func:`_inverse_points`: their indices go into ``pending``, their outputs are
-    not written.
-
-    Starts at point ``start`` (a chunk boundary) and stops before a chunk whose points
-    might overflow ``pending`` (of at least CHUNK places). Returns ``(bad, npending,
-    stop)``: the count of points given ``fill``, of indices in ``pending``, and where it
-    stopped (``a_in.size`` when done). :func:`inverse_chunk` runs the two kernels.
+    with USE_BOX, outside ``box`` get ``fill``; those needing more are left to
+    :func:`_inverse_points` (their indices in ``pending``; see the comment above). Starts
+    at point ``start`` (a chunk boundary) and stops before a chunk whose points might
+    overflow ``pending`` (of at least CHUNK places). Returns ``(bad, npending, stop)``:
+    the count of points given ``fill``, of indices in ``pending``, and where it stopped
+    (``a_in.size`` when done). :func:`wfc3gwcs.fast.threads.inverse_chunk` runs the two
+    kernels.
     """
     gf, gi, ax, ay, chip, lim, sky, near = _inverse_limits(g, box, mode, s)
     x_lo, x_hi, y_lo, y_hi = chip
@@ -1210,8 +1212,9 @@ def _inverse_points(q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode,
     step, then the iterative paths. Writes their outputs; returns the count given
     ``fill``.
 
-    A kernel of its own, called (from :func:`inverse_chunk`) only when a call has such
-    points: compiled apart, it keeps :func:`_inverse` small (issue 13's first use).
+    A kernel of its own, called (from :func:`wfc3gwcs.fast.threads.inverse_chunk`) only
+    when a call has such points: compiled apart, it keeps :func:`_inverse` small (issue
+    13's first use).
     """
     _gf, _gi, _ax, _ay, chip, lim, sky, near = _inverse_limits(g, box, mode, s)
     x_lo, x_hi, y_lo, y_hi = chip
