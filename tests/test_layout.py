@@ -11,12 +11,14 @@ from wfc3gwcs.examples import full_chip_grid
 from wfc3gwcs.fast import fuse, kernels
 from wfc3gwcs.fast.layout import (
     CHAIN,
+    LENGTHS,
     N_PARAMS,
     SLOTS,
     build_forward,
     forward_layout,
     forward_vector,
     inverse_layout,
+    position,
     stages,
 )
 from wfc3gwcs.solution import FILTERS, bundled_solution
@@ -89,3 +91,22 @@ def test_anything_else_is_not_a_chain():
     assert forward_layout(parts[1] | parts[0] | parts[2] | parts[3] | parts[4]) is None
     with pytest.raises(ValueError, match="38 values"):
         build_forward(np.zeros(5), model.layout.table)
+
+
+def test_where_the_stages_are_for_readers_walking_a_chain():
+    for chip in (1, 2):
+        model = wfc3gwcs.distortion_model("F606W", chip)
+        parts = stages(model)
+        assert len(parts) in LENGTHS
+        assert forward_layout(parts[position("table")] | parts[position("table")]) is None
+        lay = forward_layout(model)
+        assert lay is not None
+        assert parts[position("table")] is lay.table_step
+        assert parts[position("polynomial")] is lay.polynomial_step
+        inverse = wfc3gwcs.distortion_model("F606W", chip).inverse
+        inv_lay = inverse_layout(inverse)
+        assert inv_lay is not None
+        assert stages(inverse)[-1 - position("table")] is inv_lay.table_inverse
+    assert LENGTHS == (4, 5)
+    with pytest.raises(ValueError, match="optional"):
+        position("meta_affine")

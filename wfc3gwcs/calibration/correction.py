@@ -71,7 +71,7 @@ class Correction:
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         tx, ty = self._tables
         dispatch.run(kernels.forward,
-                    (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, NO_T,
+                     (self.params, self.grid.kernel_arrays, tx, ty, self.has_table, NO_T,
                      NO_S, NO_BOX, 0), (x, y), (out_x, out_y), (np.nan,))
         return out_x.reshape(shape), out_y.reshape(shape)
 

@@ -263,7 +263,7 @@ class FusedChain(CompoundModel):
         g, tx, ty, use_table = self.table_arrays()[:4]
         out_x, out_y = np.empty_like(x), np.empty_like(y)
         bad = dispatch.run(kernels.forward,
-                          (self.forward_params(), g, tx, ty, use_table, NO_T, NO_S, NO_BOX,
+                           (self.forward_params(), g, tx, ty, use_table, NO_T, NO_S, NO_BOX,
                            0), (x, y), (out_x, out_y), (fill,))
         return out_x, out_y, bad
 
@@ -272,10 +272,10 @@ class FusedChain(CompoundModel):
         g, tx, ty, use_table, reach, curv = self.table_arrays()
         out_x, out_y = np.empty_like(X), np.empty_like(Y)
         bad = dispatch.run(kernels.inverse,
-                          (q, p, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
+                           (q, p, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                            0),
-                          (X, Y), (out_x, out_y),
-                          (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+                           (X, Y), (out_x, out_y),
+                           (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return out_x, out_y, bad
 
     def __call__(self, *args, **kwargs):

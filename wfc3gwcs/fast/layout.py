@@ -43,6 +43,7 @@ from ..models.polynomial import PolynomialParts, normalised_polynomial, polynomi
 
 __all__ = [
     "CHAIN",
+    "LENGTHS",
     "N_PARAMS",
     "SLOTS",
     "ForwardLayout",
@@ -52,6 +53,7 @@ __all__ = [
     "forward_layout",
     "forward_vector",
     "inverse_layout",
+    "position",
     "rebuild",
     "stages",
 ]
@@ -222,6 +224,20 @@ SLOTS: dict[str, slice] = _slots()
 
 #: Values in ``p``.
 N_PARAMS: int = sum(stage.width for stage in CHAIN)
+
+#: How many stages a chain may have: the required ones, up to all.
+LENGTHS: tuple[int, ...] = tuple(range(sum(not s.optional for s in CHAIN), len(CHAIN) + 1))
+
+
+def position(name: str) -> int:
+    """The index of stage ``name`` among a forward chain's stages (``stages(chain)``):
+    fixed for the stages before the first optional one, which this is for (an inverse
+    chain: ``-1 - position(name)``)."""
+    names = [s.name for s in CHAIN]
+    k = names.index(name)
+    if any(s.optional for s in CHAIN[:k]):
+        raise ValueError(f"stage {name!r} comes after an optional stage: no fixed index")
+    return k
 
 
 @dataclass(frozen=True)

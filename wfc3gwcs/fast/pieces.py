@@ -251,7 +251,7 @@ def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
     out_x, out_y = np.empty_like(x), np.empty_like(y)
     tx, ty = readonly(table_x), readonly(table_y)
     dispatch.run(kernels.forward,
-                (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
+                 (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
                  FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
     return out_x.reshape(shape), out_y.reshape(shape)
 
@@ -263,10 +263,10 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     out_x, out_y = np.empty_like(u), np.empty_like(v)
     g, tx, ty, use_table, reach, curv = table_arrays(table)
     dispatch.run(kernels.inverse,
-                (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
+                 (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                  0),
-                (u, v), (out_x, out_y),
-                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+                 (u, v), (out_x, out_y),
+                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
     return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
 
@@ -279,10 +279,10 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     p = polynomial_params(parts)
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
     dispatch.run(kernels.inverse,
-                (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
+                 (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
                  0.0, NO_T, NO_S, NO_BOX, 0),
-                (xc, yc), (out_x, out_y),
-                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+                 (xc, yc), (out_x, out_y),
+                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
     return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
 
@@ -301,6 +301,6 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     (x, y), shape = _flat(x, y)
     jac = tuple(np.empty_like(x) for _ in range(4))
     bad = dispatch.run(kernels.jacobian,
-                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
-                      (x, y), jac, (np.nan,))
+                       (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
+                       (x, y), jac, (np.nan,))
     return tuple(j.reshape(shape) for j in jac), bad

@@ -204,7 +204,7 @@ class _ToPlane(_Mapper):
             rows = _Rows(i0, i1, j1 - j0)
             k = rows.at(j0, j1)
             dispatch.run(kernels.forward, self._head(), (rows.x[:k], rows.y[:k]),
-                        (rows.a[:k], rows.b[:k]), (math.nan,))
+                         (rows.a[:k], rows.b[:k]), (math.nan,))
             _put(out, 0, j1 - j0, i1 - i0, rows, k)
             return
         kernel = _ready(kernels.forward, n)
@@ -262,10 +262,10 @@ class _ToChip(_Mapper):
             r1 = min(r0 + per, j1)
             k = rows.at(r0, r1)
             dispatch.run(kernels.forward, (p, g, tx, ty, use_table, self.h, self.s, self.box,
-                                          self.mode),
-                        (rows.x[:k], rows.y[:k]), (mx[:k], my[:k]), (math.nan,))
+                                           self.mode),
+                         (rows.x[:k], rows.y[:k]), (mx[:k], my[:k]), (math.nan,))
             dispatch.run(kernels.inverse, self.inv_head, (mx[:k], my[:k]),
-                        (rows.a[:k], rows.b[:k]), self.inv_tail)
+                         (rows.a[:k], rows.b[:k]), self.inv_tail)
             _put(out, r0 - j0, r1 - j0, i1 - i0, rows, k)
 
 

@@ -366,7 +366,7 @@ class FastWCS(FastLaneWCS):
         fill = float(fill_value) if use_box else np.nan
         out_a, out_d = np.empty_like(x), np.empty_like(y)
         dispatch.run(kernels.forward, (p, g, tx, ty, use_table, t, s, box, mode), (x, y),
-                    (out_a, out_d), (fill,))
+                     (out_a, out_d), (fill,))
         return shaped_pair(out_a, out_d, shape, mask)
 
     def invert(self, *args, with_bounding_box: bool = True, fill_value=np.nan, **kwargs):
@@ -385,8 +385,8 @@ class FastWCS(FastLaneWCS):
         mode = INVERSE_SKY | (USE_BOX if use_box else 0)
         out_x, out_y = np.empty_like(a), np.empty_like(d)
         dispatch.run(kernels.inverse,
-                    (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
-                    (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
+                     (q, p, g, tx, ty, use_table, reach, curv, tinv, s, box, mode),
+                     (a, d), (out_x, out_y), (fill, tol, max_iter, ZONE_SLACK, EDGE_SLACK))
         return shaped_pair(out_x, out_y, shape, mask)
 
 
