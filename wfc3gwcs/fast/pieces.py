@@ -14,8 +14,10 @@ from astropy.modeling.models import Polynomial2D
 
 from .._masks import split_points
 from ..conventions import POLY_CENTRE, POLY_NORM
-from . import kernels
-from .kernels import NO_BOX, NO_S, NO_T
+from . import dispatch, kernels
+from .grid import table_curvature, unbounded_grid
+from .layout import SLOTS
+from .modes import FORWARD_DELTA, NO_BOX, NO_S, NO_T
 
 __all__ = [
     "EDGE_SLACK",
@@ -58,7 +60,7 @@ def readonly(a) -> np.ndarray:
 
 _EMPTY_TABLE = readonly(np.zeros((1, 1)))
 #: A grid without zones and without edges: the chip check of the kernels always passes.
-_UNBOUNDED = kernels.unbounded_grid()
+_UNBOUNDED = unbounded_grid()
 
 #: Kernel forms of tables (:func:`table_arrays`), by the identity of the table's arrays.
 _TABLES: dict[tuple[int, int, int], tuple] = {}
@@ -71,7 +73,7 @@ def table_arrays(table) -> tuple:
 
     ``reach`` (pixels) is how far from a point the table inverse looks for zones (1.5 x
     the largest correction, the table's own reach with a margin), ``curvature`` the bound
-    of :func:`~wfc3gwcs.fast.kernels.table_curvature`. Computed once per table: the
+    of :func:`~wfc3gwcs.fast.grid.table_curvature`. Computed once per table: the
     table's arrays are read-only and replaced (not edited) when it changes, so they are
     cached by identity (and recomputed for a writeable array).
     """
@@ -84,7 +86,7 @@ def table_arrays(table) -> tuple:
     tx_r, ty_r = readonly(tx), readonly(ty)
     use = bool(tx_r.any() or ty_r.any())
     reach = 1.5 * float(max(np.abs(tx_r).max(), np.abs(ty_r).max())) + 1e-9
-    out = (g, tx_r, ty_r, use, reach, kernels.table_curvature(g, tx_r, ty_r))
+    out = (g, tx_r, ty_r, use, reach, table_curvature(g, tx_r, ty_r))
     if not (tx.flags.writeable or ty.flags.writeable):
         if len(_TABLES) >= _TABLES_MAX:
             _TABLES.pop(next(iter(_TABLES)))
@@ -94,7 +96,7 @@ def table_arrays(table) -> tuple:
 
 def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY_AFFINE,
                    affine2=IDENTITY_AFFINE) -> np.ndarray:
-    """Return a forward parameter vector ``p`` (layout in :mod:`wfc3gwcs.fast.kernels`).
+    """Return a forward parameter vector ``p`` (:data:`wfc3gwcs.fast.layout.SLOTS`).
 
     ``poly_x``/``poly_y`` are ``Polynomial2D(3)`` parameter vectors (astropy order, 10
     values; default zero); the normalisation is the solution's (2048, 1025).
@@ -113,7 +115,7 @@ def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarr
     seed of the polynomial inverse (:func:`polynomial_seed`)."""
     if affines is None:
         out = []
-        for o in (32, 26):
+        for o in (SLOTS["meta_affine"].start, SLOTS["chip_affine"].start):
             m = np.array([[p[o], p[o + 1]], [p[o + 2], p[o + 3]]])
             minv = np.linalg.inv(m)
             t = -minv @ np.array([p[o + 4], p[o + 5]])
@@ -128,6 +130,8 @@ def inverse_vector(p: np.ndarray, affines: np.ndarray | None = None) -> np.ndarr
 SEED_REACH: float = 1.05
 
 _SEEDS: dict[bytes, np.ndarray] = {}
+#: The polynomial's runs of ``p``: its centre shifts, scales and coefficients.
+_POLYNOMIAL = slice(SLOTS["poly_centre"].start, SLOTS["poly_y"].stop)
 _CUBIC = Polynomial2D(3)  # evaluates p's polynomials (astropy order) for the seed
 
 
@@ -142,17 +146,19 @@ def polynomial_seed(p: np.ndarray) -> np.ndarray:
     point's Newton step after it."""
     from ..models.polynomial import fit_inverse_start
 
-    key = np.asarray(p[2:26], dtype=float).tobytes()
+    key = np.asarray(p[_POLYNOMIAL], dtype=float).tobytes()
     hit = _SEEDS.get(key)
     if hit is not None:
         return hit
     seed = np.zeros(2 * kernels.N_SEED)
-    if np.all(np.isfinite(p[2:26])) and p[4] != 0.0 and p[5] != 0.0:
+    (cx, cy), (kx, ky) = p[SLOTS["poly_centre"]], p[SLOTS["poly_scale"]]
+    poly_x, poly_y = p[SLOTS["poly_x"]], p[SLOTS["poly_y"]]
+    if np.all(np.isfinite(p[_POLYNOMIAL])) and kx != 0.0 and ky != 0.0:
         def displacement(u, v):  # astropy's Polynomial2D, as in the composable chain
-            s, t = (u + p[2]) * p[4], (v + p[3]) * p[5]
-            return _CUBIC.evaluate(s, t, *p[6:16]), _CUBIC.evaluate(s, t, *p[16:26])
+            s, t = (u + cx) * kx, (v + cy) * ky
+            return _CUBIC.evaluate(s, t, *poly_x), _CUBIC.evaluate(s, t, *poly_y)
 
-        centre, norm = (-p[2], -p[3]), (1.0 / p[4], 1.0 / p[5])
+        centre, norm = (-cx, -cy), (1.0 / kx, 1.0 / ky)
         domain = tuple((c - SEED_REACH * abs(n), c + SEED_REACH * abs(n))
                        for c, n in zip(centre, norm, strict=True))
         d = kernels.SEED_DEGREE
@@ -244,9 +250,9 @@ def table_values(grid, table_x, table_y, x, y) -> tuple[np.ndarray, np.ndarray]:
     (x, y), shape = _flat(x, y)
     out_x, out_y = np.empty_like(x), np.empty_like(y)
     tx, ty = readonly(table_x), readonly(table_y)
-    kernels.run(kernels.forward,
-                (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
-                 kernels.FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
+    dispatch.run(kernels.forward,
+                 (_ZERO_P, grid.kernel_arrays, tx, ty, True, NO_T, NO_S, NO_BOX,
+                 FORWARD_DELTA), (x, y), (out_x, out_y), (np.nan,))
     return out_x.reshape(shape), out_y.reshape(shape)
 
 
@@ -256,11 +262,11 @@ def invert_table(table, u, v, *, tolerance: float, max_iterations: int):
     (u, v), shape = _flat(u, v)
     out_x, out_y = np.empty_like(u), np.empty_like(v)
     g, tx, ty, use_table, reach, curv = table_arrays(table)
-    kernels.run(kernels.inverse,
-                (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
+    dispatch.run(kernels.inverse,
+                 (_ZERO_Q, _ZERO_P, g, tx, ty, use_table, reach, curv, NO_T, NO_S, NO_BOX,
                  0),
-                (u, v), (out_x, out_y),
-                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+                 (u, v), (out_x, out_y),
+                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
     return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
 
@@ -272,11 +278,11 @@ def invert_polynomial(parts, xc, yc, *, tolerance: float, max_iterations: int):
     (xc, yc), shape = _flat(xc, yc)
     p = polynomial_params(parts)
     out_x, out_y = np.empty_like(xc), np.empty_like(yc)
-    kernels.run(kernels.inverse,
-                (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
+    dispatch.run(kernels.inverse,
+                 (inverse_vector(p), p, _UNBOUNDED, _EMPTY_TABLE, _EMPTY_TABLE, False, 0.0,
                  0.0, NO_T, NO_S, NO_BOX, 0),
-                (xc, yc), (out_x, out_y),
-                (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
+                 (xc, yc), (out_x, out_y),
+                 (np.nan, tolerance, max_iterations, ZONE_SLACK, EDGE_SLACK))
     ok = np.isfinite(out_x)
     return out_x.reshape(shape), out_y.reshape(shape), ok.reshape(shape)
 
@@ -294,7 +300,7 @@ def chain_jacobian(p, grid, table_x, table_y, use_table: bool, x, y):
     (the chain's input convention), and the count of points off the grid (NaN there)."""
     (x, y), shape = _flat(x, y)
     jac = tuple(np.empty_like(x) for _ in range(4))
-    bad = kernels.run(kernels.jacobian,
-                      (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
-                      (x, y), jac, (np.nan,))
+    bad = dispatch.run(kernels.jacobian,
+                       (p, grid.kernel_arrays, readonly(table_x), readonly(table_y), use_table),
+                       (x, y), jac, (np.nan,))
     return tuple(j.reshape(shape) for j in jac), bad
