@@ -3,8 +3,7 @@
 * no import cycle among the modules of ``wfc3gwcs.fast``, counting the imports inside
   functions too (the compiled kernels sit below the dispatch, the warm-up and the
   interpreted twin, never the other way round);
-* no function over 120 lines in ``wfc3gwcs/fast`` or ``wfc3gwcs/wcs/fastwcs.py``, 180 in
-  the compiled kernels (``fast/kernels.py``).
+* (the function lengths, everywhere in the package, are ``tests/test_house_rules.py``'s).
 """
 
 from __future__ import annotations
@@ -53,14 +52,3 @@ def test_the_fast_modules_import_each_other_without_a_cycle():
     # the compiled kernels import nothing that runs them
     assert graph["kernels"] <= {"deferred_jit", "grid", "modes"}, graph["kernels"]
 
-
-def test_no_long_functions_in_the_fast_path():
-    long = []
-    for path in [*sorted(FAST.glob("*.py")), ROOT / "wcs" / "fastwcs.py"]:
-        limit = 180 if path.name == "kernels.py" and path.parent == FAST else 120
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                lines = node.end_lineno - node.lineno + 1
-                if lines > limit:
-                    long.append(f"{path.relative_to(ROOT)}:{node.name} {lines} > {limit}")
-    assert not long, long

@@ -17,12 +17,6 @@ LIMIT = 120
 KERNEL_LIMIT = 180
 LIMITS = {"fast/kernels.py": KERNEL_LIMIT}
 
-# owned by the parallel fast/asdf work; removed when they land
-_PENDING = {
-    "fast/kernels.py:_inverse",
-}
-
-
 def _function_lengths(path: Path):
     """Yield ``(name, line of its def, length in lines)`` of every function of ``path``,
     methods and nested functions included."""
@@ -51,13 +45,8 @@ def test_the_source_is_found():
 
 def test_no_function_is_too_long():
     found = [f"wfc3gwcs/{rel}:{line} {name}: {length} lines (limit {limit})"
-             for rel, name, line, length, limit in _offenders()
-             if f"{rel}:{name}" not in _PENDING]
+             for rel, name, line, length, limit in _offenders()]
     assert not found, "functions over the length limit:\n" + "\n".join(found)
-
-
-def test_pending_entries_are_only_in_the_parallel_rooms():
-    assert all(key.startswith(("fast/", "asdf/")) for key in _PENDING)
 
 
 def test_the_length_check_counts_from_def_to_last_line(tmp_path):
