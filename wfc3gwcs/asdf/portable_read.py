@@ -17,7 +17,7 @@ import numpy as np
 from astropy.modeling import CompoundModel, Model
 from astropy.modeling.models import Identity, Mapping, Tabular2D
 
-from ..fast.layout import forward_layout, rebuild, stages
+from ..fast.layout import LENGTHS, forward_layout, position, rebuild, stages
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import LithographicGrid, LithographicTable
 from ._tree import map_tree
@@ -196,14 +196,16 @@ class _Restorer:
 
     def chain(self, model) -> Model | None:
         parts = stages(model)
-        if len(parts) not in (4, 5):
+        if len(parts) not in LENGTHS:
             return None
         self.pending = {}
-        table = self.table_step(parts[1])
+        at_table, at_polynomial = position("table"), position("polynomial")
+        table = self.table_step(parts[at_table])
         if table is None:
             return None
-        polynomial = self.polynomial_step(parts[2], table.right.bounds_error)
-        candidate = compose([parts[0], table, polynomial, *parts[3:]])
+        polynomial = self.polynomial_step(parts[at_polynomial], table.right.bounds_error)
+        candidate = compose([*parts[:at_table], table, polynomial,
+                             *parts[at_polynomial + 1:]])
         if forward_layout(candidate) is None:
             return None
         # the portable step inverses (wherever else they appear) become the exact ones

@@ -53,7 +53,7 @@ from astropy.modeling.models import (
 )
 
 from ..conventions import PAPER_MINUS_ASTROPY, POLY_CENTRE, POLY_NORM
-from ..fast.layout import forward_layout, inverse_layout, rebuild, stages
+from ..fast.layout import CHAIN, forward_layout, inverse_layout, rebuild, stages
 from ..fast.pieces import EDGE_SLACK
 from ..models.lithographic import X_LINES, LithographicGrid, LithographicTable
 from ..models.polynomial import fit_inverse_start
@@ -254,9 +254,11 @@ class _Converter:
 
     def forward(self, model: CompoundModel, lay) -> CompoundModel:
         step_t, step_p = self.portable_steps(lay.table, lay.polynomial_step.right)
-        parts = [stages(model)[0], step_t, step_p]
-        parts += [a for a in (lay.chip_affine, lay.meta_affine) if a is not None]
-        chain = compose(parts)
+        # the stages of CHAIN, the table's and the polynomial's made portable; the
+        # others (the user's own to_paper shifts kept as they are) unchanged
+        own = {"to_paper": stages(model)[0], "table": step_t, "polynomial": step_p}
+        chain = compose([own[stage.name] if stage.name in own else stage.step(lay)
+                         for stage in CHAIN if lay.present(stage)])
         chain.name = model.name
         chain.inputs, chain.outputs = model.inputs, model.outputs
         if model._user_bounding_box is not None:
@@ -267,9 +269,11 @@ class _Converter:
     def inverse(self, model: CompoundModel, lay) -> CompoundModel:
         step_t, step_p = self.portable_steps(lay.table_inverse.table,
                                              lay.polynomial_inverse.polynomial)
-        parts = [lay.meta_affine] + ([lay.chip_affine] if lay.chip_affine is not None else [])
-        parts += [step_p.inverse, step_t.inverse, stages(model)[-1]]
-        chain = compose(parts)
+        own = {"to_paper": stages(model)[-1], "table": step_t.inverse,
+               "polynomial": step_p.inverse}
+        parts = [own[stage.name] if stage.name in own else getattr(lay, stage.name)
+                 for stage in CHAIN[::-1]]
+        chain = compose([part for part in parts if part is not None])
         chain.name = model.name
         chain.inputs, chain.outputs = model.inputs, model.outputs
         return chain
