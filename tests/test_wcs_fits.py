@@ -214,3 +214,18 @@ def test_header_lookup_table_distortion_is_used(exposure):
     fit = wcs_from_exposure(h).fit
     # one chip moved by 0.3 px against the other: one joint pointing cannot absorb it
     assert fit.per_group["SCI,1"][0] > 0.1 and fit.rms_px > 2 * exposure.fit.rms_px
+
+
+def test_one_exposure_wcs_is_wcs_from_exposure_of_one_file():
+    """The one-file function returns what wcs_from_exposure does for one file (the same
+    numbers) and refuses many files, naming wcs_from_exposure."""
+    from wfc3gwcs.wcs.fits import ExposureWCS, one_exposure_wcs
+
+    path = DATA
+    one, other = one_exposure_wcs(path), wcs_from_exposure(path)
+    assert isinstance(one, ExposureWCS) and isinstance(other, ExposureWCS)
+    assert one.wcs.keys() == other.wcs.keys()
+    for label in one.wcs:
+        assert np.array_equal(one.wcs[label](100.0, 200.0), other.wcs[label](100.0, 200.0))
+    with pytest.raises(ValueError, match="wcs_from_exposure"):
+        one_exposure_wcs([path, path])

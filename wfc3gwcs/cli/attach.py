@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import asdf
 
 from .._atomic import atomic_write
 from .._version import __version__
 from ..asdf.files import META_KEY, wcs_metadata
-from ..wcs.fits import wcs_from_exposure
+from ..wcs.fits import one_exposure_wcs
 from . import _options
 from ._many import (
     exit_code,
@@ -99,9 +100,9 @@ def attach_one(image: Path, args: argparse.Namespace, solution=None) -> Path:
     if getattr(args, "skip_existing", False) and _complete(output):
         print(f"wfc3gwcs attach: {image.name}: {output} is complete; skipped")
         return output
-    exposure = wcs_from_exposure(image, **_options.exposure_kwargs(args), solution=solution,
-                                 bad_fit="warn" if args.accept_bad_fit else "raise")
-    tree = {
+    exposure = one_exposure_wcs(image, **_options.exposure_kwargs(args), solution=solution,
+                                bad_fit="warn" if args.accept_bad_fit else "raise")
+    tree: dict[str, Any] = {
         "wcs": exposure.wcs,
         "pointing_fit": exposure.fit.as_dict(),
         "chips": {label: c.as_dict() for label, c in exposure.chips.items()},

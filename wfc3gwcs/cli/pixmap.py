@@ -62,12 +62,12 @@ def run(args: argparse.Namespace) -> int:
     from .._atomic import atomic_write
     from ..asdf.files import save
     from ..resample import output_grid, pixel_map
-    from ..wcs import wcs_from_exposure
+    from ..wcs.fits import one_exposure_wcs
 
     missing = [str(p) for p in args.images if not p.is_file()]
     if missing:
         raise ValueError(f"no such file: {', '.join(missing)}")
-    exposures = [wcs_from_exposure(p) for p in args.images]
+    exposures = [one_exposure_wcs(p) for p in args.images]
     if args.like is not None:
         if args.pixel_scale is not None:
             raise ValueError("--like and --pixel-scale: give one (the grid has its scale)")

@@ -25,10 +25,11 @@ def synthetic_exposure(path: Path, *, n_stars: int = 400, seed: int = 1, flux: f
     true sky positions computed with this package's WCS of the header. Returns an array of
     rows ``(extver, x, y, ra, dec)`` (degrees).
     """
-    from ..wcs import bundled_exposure_path, wcs_from_exposure
+    from ..wcs import bundled_exposure_path
+    from ..wcs.fits import one_exposure_wcs
 
     rng = np.random.default_rng(seed)
-    exposure = wcs_from_exposure(bundled_exposure_path())
+    exposure = one_exposure_wcs(bundled_exposure_path())
     ny, nx = FULL_CHIP
     rows = []
     yy, xx = np.mgrid[-7:8, -7:8]

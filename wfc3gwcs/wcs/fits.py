@@ -17,7 +17,7 @@ import logging
 import os
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from astropy.io import fits
@@ -42,6 +42,9 @@ from ..solution import Solution
 from ..solutions import SolutionLike, solution_for
 from .pipeline import build_wcs
 
+if TYPE_CHECKING:  # run_batch is imported where it is used
+    from .batch import BatchResult
+
 __all__ = [
     "ChipHeader",
     "ExposureWCS",
@@ -52,6 +55,7 @@ __all__ = [
     "fit_exposure_pointing",
     "header_agreement",
     "nearest_filter",
+    "one_exposure_wcs",
     "read_chip_header",
     "sci_extensions",
     "wcs_from_exposure",
@@ -149,10 +153,10 @@ def fit_exposure_pointing(path_or_hdulist: PathOrHDUList,
     """
     hdulist, close = _open(path_or_hdulist)
     try:
-        exts = sci_extensions(hdulist) if exts is None else list(exts)
+        chosen: list[ExtSpec] = list(sci_extensions(hdulist) if exts is None else exts)
         parsed: dict = {}
         chips = [read_chip_header(hdulist, e, filter=filter, header_wcs=parsed,
-                                  use_nearest_filter=use_nearest_filter) for e in exts]
+                                  use_nearest_filter=use_nearest_filter) for e in chosen]
         check_sci_extensions([c.ext for c in chips], [c.ccdchip for c in chips],
                              where=hdulist.filename() or "HDUList")
         vafs = {c.vafactor for c in chips}
@@ -210,7 +214,7 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList | list | tuple, *, fix_scal
                       pointing: Pointing | None = None, solution: SolutionLike = None,
                       bad_fit: str = "raise",
                       progress: bool | None = None, scheduler: Any = "sync",
-                      jobs: int | None = None):  # -> ExposureWCS, or BatchResult for many
+                      jobs: int | None = None) -> ExposureWCS | BatchResult:
     """Return the gwcs WCS of every SCI extension of a WFC3/UVIS exposure (or of many).
 
     Given a list of files or a glob pattern (``"data/*_flc.fits"``) instead of one file,
@@ -247,6 +251,26 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList | list | tuple, *, fix_scal
         return run_batch(_exposure_task, path_or_hdulist, progress=progress,
                          what="wcs_from_exposure", scheduler=scheduler, jobs=jobs,
                          shared=options)
+    return one_exposure_wcs(path_or_hdulist, fix_scale=fix_scale, step=step,
+                            reference=reference, filter=filter,
+                            use_nearest_filter=use_nearest_filter, pointing=pointing,
+                            solution=solution, bad_fit=bad_fit)
+
+
+def one_exposure_wcs(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False,
+                     step: int = FIT_STEP, reference: tuple[float, float] = REFERENCE_META,
+                     filter: str | None = None, use_nearest_filter: bool = False,
+                     pointing: Pointing | None = None, solution: SolutionLike = None,
+                     bad_fit: str = "raise") -> ExposureWCS:
+    """:func:`wcs_from_exposure` of one file (a path or an open ``HDUList``, never a list
+    or a glob pattern): the same keywords, always an :class:`ExposureWCS`."""
+    from ..solutions import solutions_by_chip
+    from .batch import is_many
+
+    if is_many(path_or_hdulist):
+        raise ValueError(f"one_exposure_wcs takes one file, got {path_or_hdulist!r}; give"
+                         " many files or a glob pattern to wcs_from_exposure")
+    solution = solutions_by_chip(solution)
     source = ""
     if isinstance(path_or_hdulist, (str, os.PathLike)):
         source = os.fspath(path_or_hdulist)
@@ -277,7 +301,7 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList | list | tuple, *, fix_scal
 
 def _exposure_task(item: PathOrHDUList, options: dict) -> ExposureWCS:
     """One file of a batch (a module-level function: it runs in worker processes too)."""
-    return wcs_from_exposure(item, **options)
+    return one_exposure_wcs(item, **options)
 
 
 def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
@@ -307,7 +331,7 @@ def wcs_from_fits(path_or_hdulist: PathOrHDUList, ext: ExtSpec = ("SCI", 1),
     finally:
         if close:
             hdulist.close()
-    exposure = wcs_from_exposure(path_or_hdulist, **kwargs)
+    exposure = one_exposure_wcs(path_or_hdulist, **kwargs)
     return exposure.wcs[label]
 
 

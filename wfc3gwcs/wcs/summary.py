@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from astropy.io import fits
 
-from .fits import bundled_exposure_path, header_agreement, wcs_from_exposure
+from .fits import bundled_exposure_path, header_agreement, one_exposure_wcs
 
 __all__ = ["exposure_demo", "exposure_demo_lines"]
 
@@ -22,7 +22,7 @@ def exposure_demo(path: str | None = None, *, step: int = 32) -> dict:
     (``"round_trip_px"``) and ORIENTAT of the first SCI extension (``"orientat"``).
     """
     path = path or bundled_exposure_path()
-    exposure = wcs_from_exposure(path)
+    exposure = one_exposure_wcs(path)
     agreement, round_trip = {}, 0.0
     for label, w in exposure.wcs.items():
         agreement[label] = header_agreement(w, path, label, step=step)

@@ -35,7 +35,7 @@ import numpy as np
 from astropy.io import fits
 
 from ..headers.chip import PathOrHDUList, _open
-from ..wcs.fits import ExposureWCS, chip_solution, wcs_from_exposure
+from ..wcs.fits import ExposureWCS, chip_solution, one_exposure_wcs
 from .fits_reuse import reused_fits_wcs
 from .headerlet import (
     HDRLET,
@@ -239,7 +239,7 @@ def fits_wcs_extensions(src: PathOrHDUList, *, solution=None, wcsname: str = DEF
     hdulist, close = _open(src)
     try:
         if exposure is None:
-            exposure = wcs_from_exposure(hdulist, solution=solution, **kwargs)
+            exposure = one_exposure_wcs(hdulist, solution=solution, **kwargs)
         approx_kw: dict[str, Any] = {"tables": tables}
         if table_step is not None:
             approx_kw["table_step"] = table_step
