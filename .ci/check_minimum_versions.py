@@ -3,7 +3,7 @@
 Usage: ``python .ci/check_minimum_versions.py .ci/minimum-constraints.txt`` (run by
 ``.ci/run`` in the minimum-versions environment, so its tests really ran on those
 versions; that the pins are the lower bounds ``pyproject.toml`` declares is checked by
-``tests/test_packaging.py``).
+``tests/project/test_packaging.py``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Shared fixtures, and the ``docs`` marker of the slow documentation checks.
 
 ``python -m pytest`` runs everything (the README's test command). The documentation build
-(``tests/test_docs.py``) and the tutorial notebooks (``docs/tutorials/*.ipynb``, collected
+(``tests/project/test_docs.py``) and the tutorial notebooks (``docs/tutorials/*.ipynb``, collected
 by nbmake) carry the ``docs`` marker, so ``.ci/run`` runs them as a step of their own:
 ``python -m pytest -m "not docs"`` then ``python -m pytest -m docs``.
 """
@@ -45,7 +45,7 @@ def pytest_configure(config: pytest.Config) -> None:
     """The tests check the compiled kernels: a kernel not in numba's cache compiles in the
     test process on first use (``WFC3GWCS_BACKGROUND_COMPILE=0``, inherited by the tests'
     subprocesses), as before the interpreted first calls of issue 26, which
-    ``tests/test_warmup.py`` switches on and ``tests/test_interpreted.py`` calls
+    ``tests/fast/test_warmup.py`` switches on and ``tests/fast/test_interpreted.py`` calls
     directly."""
     import os
 

@@ -35,7 +35,7 @@ Parameter vector ``p`` of the forward chain (pixels): the runs of
 shifts (2, 3) and scales (4, 5), its ``Polynomial2D`` parameters in astropy order (6-15,
 16-25), the chip[2] -> chip[1] affine map (26-31, identity for chip 1) and the meta one
 (32-37), each ``m00 m01 m10 m11 t0 t1``. The kernels index ``p`` by these offsets written
-as numbers (compiled code reads no declaration); ``tests/test_layout.py`` holds them to
+as numbers (compiled code reads no declaration); ``tests/fast/test_layout.py`` holds them to
 the declaration.
 
 ``q`` (inverse): the inverse of the second affine, then of the first (12 values), then

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-DOCS = Path(__file__).resolve().parent.parent / "docs"
+DOCS = Path(__file__).resolve().parents[2] / "docs"
 TUTORIALS = ("attach_wcs", "two_epoch_astrometry", "asdf_sharing", "resampling")
 
 
@@ -82,15 +82,15 @@ def test_docs_marker_selects_the_build_and_the_notebooks():
     def collect(expr: str) -> set[str]:
         proc = subprocess.run(
             [sys.executable, "-m", "pytest", "--collect-only", "-q", "-m", expr, "-p",
-             "no:cacheprovider", "tests/test_docs.py", "docs/tutorials"],
+             "no:cacheprovider", "tests/project/test_docs.py", "docs/tutorials"],
             capture_output=True, text=True, timeout=300, cwd=DOCS.parent)
         assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
         return {line for line in proc.stdout.splitlines() if "::" in line or ".ipynb" in line}
 
     docs, rest = collect("docs"), collect("not docs")
-    assert docs == {"tests/test_docs.py::test_sphinx_build_is_warning_free",
+    assert docs == {"tests/project/test_docs.py::test_sphinx_build_is_warning_free",
                     *(f"docs/tutorials/{t}.ipynb::{t}.ipynb" for t in TUTORIALS)}, docs
     assert rest and not rest & docs
-    assert "tests/test_docs.py::test_api_page_covers_the_public_api" in rest
+    assert "tests/project/test_docs.py::test_api_page_covers_the_public_api" in rest
     ci = (DOCS.parent / ".ci" / "run").read_text()
     assert 'python -m pytest -m "not docs"' in ci and "python -m pytest -m docs" in ci

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: Folders of the tree whose every file the sdist must carry (the tests' own inputs).
 SDIST_FOLDERS = ("schemas", "tests", "docs", ".ci")
 SKIPPED_PARTS = {"__pycache__", "_build", ".ipynb_checkpoints", ".pytest_cache", ".hypothesis"}

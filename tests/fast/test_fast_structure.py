@@ -3,7 +3,7 @@
 * no import cycle among the modules of ``wfc3gwcs.fast``, counting the imports inside
   functions too (the compiled kernels sit below the dispatch, the warm-up and the
   interpreted twin, never the other way round);
-* (the function lengths, everywhere in the package, are ``tests/test_house_rules.py``'s).
+* (the function lengths, everywhere in the package, are ``tests/project/test_house_rules.py``'s).
 """
 
 from __future__ import annotations

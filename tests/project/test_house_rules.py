@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent / "wfc3gwcs"
+ROOT = Path(__file__).resolve().parents[2] / "wfc3gwcs"
 LIMIT = 120
 KERNEL_LIMIT = 180
 LIMITS = {"fast/kernels.py": KERNEL_LIMIT}
@@ -111,3 +111,29 @@ def test_the_reexport_modules_only_reexport():
         tree = ast.parse((ROOT / "wcs" / f"{name}.py").read_text())
         kinds = {type(node).__name__ for node in tree.body}
         assert kinds <= {"Expr", "ImportFrom", "Assign"}, (name, kinds)
+
+
+TESTS = Path(__file__).resolve().parents[1]
+#: Subpackages tested through all the others: their own checks sit with their users.
+_TESTED_THROUGH_OTHERS = {"testing"}
+#: Test folders that are not a subpackage: the project-wide checks (this file's).
+_NOT_A_ROOM = {"project"}
+
+
+def test_the_tests_mirror_the_subpackages():
+    """tests/NAME/ for each subpackage wfc3gwcs/NAME/ (the root modules' tests in tests/),
+    and no test folder for a room that does not exist."""
+    rooms = {p.parent.name for p in ROOT.glob("*/__init__.py")} - _TESTED_THROUGH_OTHERS
+    folders = {p.name for p in TESTS.iterdir()
+               if p.is_dir() and any(p.glob("test_*.py"))}
+    assert rooms - folders == set(), f"subpackages without tests/NAME/: {rooms - folders}"
+    assert folders - rooms - _NOT_A_ROOM == set(), (
+        f"test folders naming no subpackage: {folders - rooms - _NOT_A_ROOM}")
+
+
+def test_test_modules_have_unique_names():
+    """pytest imports each test file by its base name (no __init__.py in tests/: the
+    folder of the root conftest is on sys.path, so the shared oracle imports)."""
+    names = [p.name for p in TESTS.rglob("test_*.py")]
+    assert len(names) == len(set(names)), sorted(n for n in names if names.count(n) > 1)
+    assert not list(TESTS.rglob("__init__.py"))
