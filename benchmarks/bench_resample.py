@@ -33,7 +33,7 @@ from timing import best_of_each
 
 import wfc3gwcs
 from wfc3gwcs.examples import example_tan_target, example_wcs
-from wfc3gwcs.wcs.lookup import wcs_to_fits
+from wfc3gwcs.writeback.lookup import wcs_to_fits
 
 
 def main() -> None:

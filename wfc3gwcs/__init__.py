@@ -65,17 +65,11 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
     )
     from .resample import GridWCS, output_grid, pixel_map
     from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
-    from .wcs import (
-        Pointing,
-        PointingFit,
-        build_wcs,
-        fit_pointing,
-        wcs_from_exposure,
-        wcs_from_fits,
-    )
-    from .wcs.export import to_fits_sip
-    from .wcs.restore import restore_fits, restore_wcs
-    from .wcs.update import fits_wcs_extensions, update_fits
+    from .pointing import Pointing, PointingFit, fit_pointing
+    from .wcs import build_wcs, wcs_from_exposure, wcs_from_fits
+    from .writeback.export import to_fits_sip
+    from .writeback.restore import restore_fits, restore_wcs
+    from .writeback.update import fits_wcs_extensions, update_fits
 
 
 def _is_submodule(name: str) -> bool:
