@@ -63,9 +63,9 @@ if TYPE_CHECKING:  # pragma: no cover - what the lazy names are, for type checke
         TableInverse,
         fit_table,
     )
+    from .pointing import Pointing, PointingFit, fit_pointing
     from .resample import GridWCS, output_grid, pixel_map
     from .solution import CHIPS, FILTERS, LinearTerms, Solution, bundled_solution
-    from .pointing import Pointing, PointingFit, fit_pointing
     from .wcs import build_wcs, wcs_from_exposure, wcs_from_fits
     from .writeback.export import to_fits_sip
     from .writeback.restore import restore_fits, restore_wcs

@@ -4,8 +4,9 @@ Catch :class:`Wfc3GwcsError` for any error the package raises on purpose (each a
 subclasses the built-in it always did, ``ValueError``, so existing ``except ValueError``
 code keeps working), or filter :class:`Wfc3GwcsWarning` for all its warnings (each a
 ``UserWarning``). Every class is importable from :mod:`wfc3gwcs` and, as before, from the
-module that raises it (``wfc3gwcs.asdf.FileFormatError``, ``wfc3gwcs.pointing.fit.PointingFitError``
-...). This module imports nothing from the package: any module may import it.
+module that raises it (``wfc3gwcs.asdf.FileFormatError``,
+``wfc3gwcs.pointing.fit.PointingFitError``...). This module imports nothing from the
+package: any module may import it.
 
 To add an error: define it here (subclassing :class:`Wfc3GwcsError` and the built-in it
 stands for), add it to ``__all__`` and to ``_SOURCES``/``__all__`` in

@@ -163,3 +163,13 @@ def test_former_cycles_are_broken_at_every_level(one, other):
                                   "wfc3gwcs.asdf._tree"])
 def test_leaf_modules_import_nothing_of_the_package_at_import(leaf):
     assert not [t for t, _, _, top in _imports(leaf) if top]
+
+
+def test_no_cycle_even_counting_imports_inside_functions():
+    """A function-level import back is a cycle of design even if it runs: the models call
+    the kernels' pieces (``fast/pieces.py``), which need nothing that recognises models
+    (``fast/slots.py`` holds the kernels' vector layout apart from ``fast/layout.py``)."""
+    graph = {m: {t for t, _, _, _ in _imports(m) if t in MODULES and t != m}
+             for m in MODULES}
+    cycles = _cycles(graph)
+    assert not cycles, f"import cycles (any import, functions included): {cycles}"

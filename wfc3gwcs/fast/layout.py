@@ -13,9 +13,11 @@ names are free)::
 (``[...]``: the optional stage, the chip[2] -> chip[1] map, chip 2 only). Each
 :class:`Stage` says how to recognise itself in a forward and in an inverse chain (types
 are checked with ``isinstance``, so renamed or deep-copied chains are recognised), which
-leaf models hold its parameters and its runs (:attr:`Stage.slots`) of the kernels'
-forward parameter vector ``p``, in order (:data:`SLOTS`, :data:`N_PARAMS`), the values
-``p`` holds when it is absent, and a template to build it. Everything else reads it:
+leaf models hold its parameters, the values the kernels' forward parameter vector
+``p`` holds when it is absent, and a template to build it; its runs of ``p``
+(:attr:`Stage.slots`; :data:`SLOTS`, :data:`N_PARAMS`) are
+:data:`wfc3gwcs.fast.slots.RUNS` under its name (a leaf, so that the pieces the models
+call need nothing that recognises models). Everything else reads them:
 :func:`forward_layout` and :func:`inverse_layout` (the stages' models, or None for
 anything else), :func:`forward_vector` (``p`` of a chain's current parameters),
 :func:`build_forward` (a chain from ``p`` and a table alone), the fused chains
@@ -23,7 +25,8 @@ anything else), :func:`forward_vector` (``p`` of a chain's current parameters),
 compiled kernels (:mod:`wfc3gwcs.fast.kernels`) index ``p`` by these slots' offsets,
 written out as numbers (a test holds them to :data:`SLOTS`).
 
-Adding a stage: one :class:`Stage` in :data:`CHAIN` (and its numerics in the kernels).
+Adding a stage: one :class:`Stage` in :data:`CHAIN`, its runs of ``p`` in
+:data:`~wfc3gwcs.fast.slots.RUNS` (and its numerics in the kernels).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from astropy.modeling.models import AffineTransformation2D, Identity, Shift
 from ..models.inverse import PolynomialInverse, TableInverse
 from ..models.lithographic import LithographicTable
 from ..models.polynomial import PolynomialParts, normalised_polynomial, polynomial_parts
+from .slots import N_PARAMS, RUNS, SLOTS
 
 __all__ = [
     "CHAIN",
@@ -158,8 +162,6 @@ class Stage:
         the order of its slots.
     step : callable
         ``ForwardLayout -> Model``: the stage's model (the operand of ``|``).
-    slots : tuple of (str, int)
-        Its runs of the kernels' vector ``p``, in order: name and number of values.
     template : callable
         ``table -> Model``: the forward stage with any parameters (:func:`build_forward`
         writes them).
@@ -174,10 +176,15 @@ class Stage:
     inverse: Callable[[Model], dict | None]
     leaves: Callable[[Any], list[Model]]
     step: Callable[[Any], Model]
-    slots: tuple[tuple[str, int], ...]
     template: Callable[[LithographicTable], Model]
     optional: bool = False
     absent: tuple[float, ...] = ()
+
+    @property
+    def slots(self) -> tuple[tuple[str, int], ...]:
+        """Its runs of the kernels' vector ``p``, in order: name and number of values
+        (:data:`wfc3gwcs.fast.slots.RUNS`)."""
+        return RUNS[self.name]
 
     @property
     def width(self) -> int:
@@ -192,38 +199,25 @@ _IDENTITY_AFFINE: tuple[float, ...] = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
 CHAIN: tuple[Stage, ...] = (
     Stage("to_paper", _to_paper, _from_paper, leaves=lambda lay: list(lay.to_paper),
           step=lambda lay: lay.to_paper[0] & lay.to_paper[1],
-          slots=(("to_paper", 2),), template=_shifts_template),
+          template=_shifts_template),
     Stage("table", _table_step, _table_inverse, leaves=lambda lay: [],
-          step=lambda lay: lay.table_step, slots=(), template=_table_template),
+          step=lambda lay: lay.table_step, template=_table_template),
     Stage("polynomial", _polynomial_step, _polynomial_inverse,
           leaves=lambda lay: list(lay.polynomial.leaves),
           step=lambda lay: lay.polynomial_step,
-          slots=(("poly_centre", 2), ("poly_scale", 2), ("poly_x", 10), ("poly_y", 10)),
           template=_polynomial_template),
     Stage("chip_affine", _affine("chip_affine"), _affine("chip_affine"),
           leaves=lambda lay: [lay.chip_affine], step=lambda lay: lay.chip_affine,
-          slots=(("chip_affine", 6),), template=_affine_template,
-          optional=True, absent=_IDENTITY_AFFINE),
+          template=_affine_template, optional=True, absent=_IDENTITY_AFFINE),
     Stage("meta_affine", _affine("meta_affine"), _affine("meta_affine"),
           leaves=lambda lay: [lay.meta_affine], step=lambda lay: lay.meta_affine,
-          slots=(("meta_affine", 6),), template=_affine_template),
+          template=_affine_template),
 )
 
 
-def _slots() -> dict[str, slice]:
-    out, at = {}, 0
-    for stage in CHAIN:
-        for name, n in stage.slots:
-            out[name] = slice(at, at + n)
-            at += n
-    return out
-
-
-#: Where each run of the kernels' forward vector ``p`` is, by its name.
-SLOTS: dict[str, slice] = _slots()
-
-#: Values in ``p``.
-N_PARAMS: int = sum(stage.width for stage in CHAIN)
+if [stage.name for stage in CHAIN] != list(RUNS):
+    raise RuntimeError(f"fast/slots.py's RUNS {list(RUNS)} must list CHAIN's stages in its"
+                       f" order {[stage.name for stage in CHAIN]}")
 
 #: How many stages a chain may have: the required ones, up to all.
 LENGTHS: tuple[int, ...] = tuple(range(sum(not s.optional for s in CHAIN), len(CHAIN) + 1))

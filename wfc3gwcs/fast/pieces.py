@@ -16,8 +16,8 @@ from .._masks import split_points
 from ..conventions import POLY_CENTRE, POLY_NORM
 from . import dispatch, kernels
 from .grid import table_curvature, unbounded_grid
-from .layout import SLOTS
 from .modes import FORWARD_DELTA, NO_BOX, NO_S, NO_T
+from .slots import SLOTS
 
 __all__ = [
     "EDGE_SLACK",
@@ -96,7 +96,7 @@ def table_arrays(table) -> tuple:
 
 def forward_params(shifts=(0.0, 0.0), poly_x=None, poly_y=None, affine1=IDENTITY_AFFINE,
                    affine2=IDENTITY_AFFINE) -> np.ndarray:
-    """Return a forward parameter vector ``p`` (:data:`wfc3gwcs.fast.layout.SLOTS`).
+    """Return a forward parameter vector ``p`` (:data:`wfc3gwcs.fast.slots.SLOTS`).
 
     ``poly_x``/``poly_y`` are ``Polynomial2D(3)`` parameter vectors (astropy order, 10
     values; default zero); the normalisation is the solution's (2048, 1025).

@@ -149,7 +149,7 @@ class LithographicGrid:
     @cached_property
     def kernel_arrays(self) -> tuple:
         """The grid as the kernels take it (:func:`wfc3gwcs.fast.kernels.grid_arrays`)."""
-        from ..fast.kernels import grid_arrays
+        from ..fast.grid import grid_arrays
 
         return grid_arrays(self)
 
