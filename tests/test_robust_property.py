@@ -26,8 +26,8 @@ from wfc3gwcs.asdf import FileFormatError
 from wfc3gwcs.catalog import correct_frame
 from wfc3gwcs.cli import main
 from wfc3gwcs.examples import example_table
+from wfc3gwcs.pointing.fit import PointingFitError
 from wfc3gwcs.wcs import HeaderError, bundled_exposure_path, wcs_from_exposure
-from wfc3gwcs.wcs.fit import PointingFitError
 
 SETTINGS = settings(max_examples=50, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow,

@@ -36,9 +36,9 @@ from wfc3gwcs.fast.fused import FusedChain
 from wfc3gwcs.models import LithographicTable, PolynomialInverse, TableInverse
 from wfc3gwcs.models.lithographic import X_LINES, Y_LINE
 from wfc3gwcs.solution import bundled_solution
-from wfc3gwcs.wcs.export import meta_scale
 from wfc3gwcs.wcs.fastwcs import FastWCS
 from wfc3gwcs.wcs.fits import bundled_exposure_path, wcs_from_exposure
+from wfc3gwcs.writeback.export import meta_scale
 
 CUSTOM_TAG = b"wfc3gwcs.org"
 CHIPS = [(f, c) for f in wfc3gwcs.FILTERS for c in (1, 2)]

@@ -112,7 +112,7 @@ def test_exposure_options_are_declared_once_and_reach_both_builders():
 
     from wfc3gwcs.cli import _options, build_parser
     from wfc3gwcs.wcs.fits import wcs_from_exposure
-    from wfc3gwcs.wcs.update import update_fits
+    from wfc3gwcs.writeback.update import update_fits
 
     argv = ["x.fits", "--fix-scale", "--step", "32", "--filter", "f555w", "--nearest-filter"]
     parser = build_parser()

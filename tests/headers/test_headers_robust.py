@@ -77,7 +77,7 @@ def test_control_the_real_header_is_accepted_without_warnings(tmp_path):
 
 
 def test_swapped_ccdchip_is_refused(tmp_path):
-    from wfc3gwcs.wcs.fit import PointingFitError
+    from wfc3gwcs.pointing.fit import PointingFitError
 
     message = _raises(_write(tmp_path, _swap_ccdchip), PointingFitError, "rms", "0.5 px",
                       "CCDCHIP", "--accept-bad-fit", "bad_fit='warn'")
@@ -100,7 +100,7 @@ def test_missing_cd_element_is_refused(tmp_path):
 
 
 def test_drizzled_tan_header_with_ccdchip_is_refused(tmp_path):
-    from wfc3gwcs.wcs.fit import PointingFitError
+    from wfc3gwcs.pointing.fit import PointingFitError
 
     _raises(_write(tmp_path, _drizzled_tan), PointingFitError, "rms", "drizzled")
 
@@ -140,7 +140,7 @@ def test_missing_extensions_declared_by_nextend_are_refused(tmp_path):
 
 
 def test_the_fit_check_can_be_downgraded_to_a_warning(tmp_path):
-    from wfc3gwcs.wcs.fit import PointingFitWarning
+    from wfc3gwcs.pointing.fit import PointingFitWarning
 
     with pytest.warns(PointingFitWarning, match="rms"):
         exposure = wcs_from_exposure(_write(tmp_path, _drizzled_tan), bad_fit="warn")
@@ -152,7 +152,7 @@ def test_the_fit_check_can_be_downgraded_to_a_warning(tmp_path):
 
 
 def test_scale_off_by_more_than_1e_3_is_refused(tmp_path):
-    from wfc3gwcs.wcs.fit import PointingFitError
+    from wfc3gwcs.pointing.fit import PointingFitError
 
     def scaled(h):  # a VAFACTOR 0.2% off: the header WCS fits well, at the wrong scale
         for i in (1, 4):
@@ -172,7 +172,7 @@ def test_vafactor_that_is_not_an_aberration_factor_is_refused(tmp_path, value):
 
 
 def test_check_pointing_fit_thresholds_are_the_documented_ones():
-    from wfc3gwcs.wcs.fit import MAX_FIT_RMS_PX, MAX_SCALE_OFFSET
+    from wfc3gwcs.pointing.fit import MAX_FIT_RMS_PX, MAX_SCALE_OFFSET
 
     assert (MAX_FIT_RMS_PX, MAX_SCALE_OFFSET) == (0.5, 1e-3)
 

@@ -14,7 +14,7 @@ from astropy.wcs import WCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_tan_target, example_wcs
 from wfc3gwcs.resample import GridWCS
-from wfc3gwcs.wcs.lookup import lithographic_lines, wcs_to_fits
+from wfc3gwcs.writeback.lookup import lithographic_lines, wcs_to_fits
 
 
 def tan_pixels_reference(target: WCS, ra: np.ndarray, dec: np.ndarray):

@@ -12,7 +12,7 @@ from astropy.wcs import WCS
 import wfc3gwcs
 from wfc3gwcs.examples import example_grid, example_tan_target, example_wcs
 from wfc3gwcs.resample.pixel_map import _ToChip, _ToPlane, _TwoStep, mapper
-from wfc3gwcs.wcs.lookup import lithographic_lines, wcs_to_fits
+from wfc3gwcs.writeback.lookup import lithographic_lines, wcs_to_fits
 
 drizzle = pytest.importorskip("drizzle")
 from drizzle.resample import Drizzle  # noqa: E402

@@ -3,22 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..headers.checks import (
-    WCS_KEYWORDS,
-    HeaderError,
-    check_sci_extensions,
-    check_wcs_keywords,
-    extver,
-    keyword_number,
-    open_complete,
-)
-
-__all__ = [
-    "WCS_KEYWORDS",
-    "HeaderError",
-    "check_sci_extensions",
-    "check_wcs_keywords",
-    "extver",
-    "keyword_number",
-    "open_complete",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..headers.checks import *  # noqa: F403
+from ..headers.checks import __all__  # noqa: F401

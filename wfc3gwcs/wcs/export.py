@@ -3,14 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.export import (
-    meta_scale,
-    sip_error,
-    to_fits_sip,
-)
-
-__all__ = [
-    "meta_scale",
-    "sip_error",
-    "to_fits_sip",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.export import *  # noqa: F403
+from ..writeback.export import __all__  # noqa: F401

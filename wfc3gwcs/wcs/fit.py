@@ -3,24 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..pointing.fit import (
-    MAX_FIT_RMS_PX,
-    MAX_SCALE_OFFSET,
-    PointingFit,
-    PointingFitError,
-    PointingFitWarning,
-    check_pointing_fit,
-    fit_pointing,
-    mean_direction,
-)
-
-__all__ = [
-    "MAX_FIT_RMS_PX",
-    "MAX_SCALE_OFFSET",
-    "PointingFit",
-    "PointingFitError",
-    "PointingFitWarning",
-    "check_pointing_fit",
-    "fit_pointing",
-    "mean_direction",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..pointing.fit import *  # noqa: F403
+from ..pointing.fit import __all__  # noqa: F401

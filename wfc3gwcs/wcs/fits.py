@@ -243,18 +243,16 @@ def wcs_from_exposure(path_or_hdulist: PathOrHDUList | list | tuple, *, fix_scal
     from ..solutions import solutions_by_chip
     from .batch import is_many, run_batch
 
-    solution = solutions_by_chip(solution)  # read an ASDF file once, check consistency
-    if is_many(path_or_hdulist):
-        options = {"fix_scale": fix_scale, "step": step, "reference": reference,
-                   "filter": filter, "use_nearest_filter": use_nearest_filter,
-                   "pointing": pointing, "solution": solution, "bad_fit": bad_fit}
-        return run_batch(_exposure_task, path_or_hdulist, progress=progress,
-                         what="wcs_from_exposure", scheduler=scheduler, jobs=jobs,
-                         shared=options)
-    return one_exposure_wcs(path_or_hdulist, fix_scale=fix_scale, step=step,
-                            reference=reference, filter=filter,
-                            use_nearest_filter=use_nearest_filter, pointing=pointing,
-                            solution=solution, bad_fit=bad_fit)
+    options = {"fix_scale": fix_scale, "step": step, "reference": reference,
+               "filter": filter, "use_nearest_filter": use_nearest_filter,
+               "pointing": pointing, "solution": solution, "bad_fit": bad_fit}
+    if not is_many(path_or_hdulist):
+        return one_exposure_wcs(path_or_hdulist, **options)
+    # read an ASDF file once for all the files, and check it before any starts
+    options["solution"] = solutions_by_chip(solution)
+    return run_batch(_exposure_task, path_or_hdulist, progress=progress,
+                     what="wcs_from_exposure", scheduler=scheduler, jobs=jobs,
+                     shared=options)
 
 
 def one_exposure_wcs(path_or_hdulist: PathOrHDUList, *, fix_scale: bool = False,

@@ -3,16 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.fits_reuse import (
-    CANONICAL_POINTING,
-    TRANSFER_TOLERANCE,
-    clear_cache,
-    reused_fits_wcs,
-)
-
-__all__ = [
-    "CANONICAL_POINTING",
-    "TRANSFER_TOLERANCE",
-    "clear_cache",
-    "reused_fits_wcs",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.fits_reuse import *  # noqa: F403
+from ..writeback.fits_reuse import __all__  # noqa: F401

@@ -3,26 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.headerlet import (
-    HDRLET,
-    REFERENCE_KEYWORDS,
-    apply_headerlet,
-    distortion_name,
-    find_headerlets,
-    headerlet_hdu,
-    make_headerlet,
-    read_headerlet,
-    remove_wcs,
-)
-
-__all__ = [
-    "HDRLET",
-    "REFERENCE_KEYWORDS",
-    "apply_headerlet",
-    "distortion_name",
-    "find_headerlets",
-    "headerlet_hdu",
-    "make_headerlet",
-    "read_headerlet",
-    "remove_wcs",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.headerlet import *  # noqa: F403
+from ..writeback.headerlet import __all__  # noqa: F401

@@ -3,14 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.identity import (
-    hst_terms,
-    identity_keywords,
-    solution_tag,
-)
-
-__all__ = [
-    "hst_terms",
-    "identity_keywords",
-    "solution_tag",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.identity import *  # noqa: F403
+from ..writeback.identity import __all__  # noqa: F401

@@ -3,24 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.lookup import (
-    CHECK_STEP,
-    LINE_MARGIN,
-    TABLE_STEP,
-    ChipFitsWCS,
-    chip_fits_wcs,
-    fits_approximation,
-    lithographic_lines,
-    wcs_to_fits,
-)
-
-__all__ = [
-    "CHECK_STEP",
-    "LINE_MARGIN",
-    "TABLE_STEP",
-    "ChipFitsWCS",
-    "chip_fits_wcs",
-    "fits_approximation",
-    "lithographic_lines",
-    "wcs_to_fits",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.lookup import *  # noqa: F403
+from ..writeback.lookup import __all__  # noqa: F401

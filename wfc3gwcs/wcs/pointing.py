@@ -3,12 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..pointing.pointing import (
-    REFERENCE_META,
-    Pointing,
-)
-
-__all__ = [
-    "REFERENCE_META",
-    "Pointing",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..pointing.pointing import *  # noqa: F403
+from ..pointing.pointing import __all__  # noqa: F401

@@ -3,12 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.restore import (
-    restore_fits,
-    restore_wcs,
-)
-
-__all__ = [
-    "restore_fits",
-    "restore_wcs",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.restore import *  # noqa: F403
+from ..writeback.restore import __all__  # noqa: F401

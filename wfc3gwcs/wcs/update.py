@@ -3,20 +3,6 @@
 Kept importable here for code that imports it from :mod:`wfc3gwcs.wcs`.
 """
 
-from ..writeback.update import (
-    DEFAULT_WCSNAME,
-    FitsWriteback,
-    UpdatedFile,
-    fits_wcs_extensions,
-    is_written_back,
-    update_fits,
-)
-
-__all__ = [
-    "DEFAULT_WCSNAME",
-    "FitsWriteback",
-    "UpdatedFile",
-    "fits_wcs_extensions",
-    "is_written_back",
-    "update_fits",
-]
+# the public names are those of the new home (its __all__), not listed again here
+from ..writeback.update import *  # noqa: F403
+from ..writeback.update import __all__  # noqa: F401
